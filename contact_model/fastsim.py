@@ -27,7 +27,9 @@ of equal length 2a(y_j)/nx; tractions live at the cell centres and the forces ar
 Within a step the creep increments are integrated exactly (the spin term in x is linear), so in
 full stick the traction is exact at every centre. The discrete pressure is rescaled so that its
 midpoint sum is exactly N (the rescaling factor is 1 + O(1/nx^2) and makes full sliding give
-|F| = mu N to round-off). The march loops over the nx cells in Python with numpy across the ny
+|F| = mu N to round-off). Accuracy: second order in the cell size while the traction keeps one
+direction (pure or combined xi, eta without spin), first order with spin, where the traction turns
+inside the slip zone and the scale-back step is a first-order projection. The march loops over the nx cells in Python with numpy across the ny
 strips; nothing else is per-element Python.
 
 Public API: :func:`fastsim` (-> :class:`~contact_model.creep_result.CreepResult`),
@@ -90,48 +92,45 @@ def _check_grid(nx: int, ny: int) -> None:
 
 
 def _solve(a: float, b: float, N: float, xi: float, eta: float, phi: float, G: float, mu: float,
-           coefficients: tuple[float, float, float], nx: int, ny: int) -> FastsimField:
-    """The FASTSIM march (no validation). See the module docstring for the scheme."""
+           coefficients: tuple[float, float, float], nx: int, ny: int):
+    """The FASTSIM march (no validation); see the module docstring for the scheme.
+
+    Returns (xs (nx, ny), y (ny,), dxs (ny,), dy, p (nx, ny) complex px + i py, pn (nx, ny),
+    stick (nx, ny) bool).
+    """
     L1, L2, L3 = flexibilities(a, b, G, coefficients)
     dy = 2.0 * b / ny
     y = -b + (np.arange(ny) + 0.5) * dy                  # strip centres, (ny,)
     ay = a * np.sqrt(1.0 - (y / b) ** 2)                 # strip half-lengths, (ny,)
     dxs = 2.0 * ay / nx                                  # cell length per strip, (ny,)
-    # Cell-centre x, leading edge first; station "-1" is the leading edge itself.
-    xs = ay[None, :] - (np.arange(nx)[:, None] + 0.5) * dxs[None, :]        # (nx, ny)
-    x_prev = np.vstack((ay[None, :], xs[:-1]))                               # (nx, ny)
+    # Cell-centre x, leading edge first; the station before row 0 is the leading edge itself.
+    xs = ay - (np.arange(nx)[:, None] + 0.5) * dxs                           # (nx, ny)
+    x_prev = np.vstack((ay, xs[:-1]))                                        # (nx, ny)
     step = x_prev - xs                                                       # ds > 0
 
-    # Exactly integrated creep increments per step (on the wheel: opposing the rigid slip).
-    dpx = -(xi / L1 - phi * y[None, :] / L3) * step
-    dpy = -(eta / L2) * step - (phi / (2.0 * L3)) * (x_prev ** 2 - xs ** 2)
+    # Exactly integrated creep increments per step (on the wheel: opposing the rigid slip); the
+    # traction is carried as the complex number px + i py so that the march is a few array ops.
+    dp = (-(xi / L1) + (phi / L3) * y) * step \
+        - 1j * (((eta / L2) + (phi / (2.0 * L3)) * (x_prev + xs)) * step)
 
     # Parabolic pressure, rescaled so that its midpoint sum is N. The midpoint rule of the strip
     # integral of (a_y^2 - x^2) is 4 a_y^3/3 + a_y dx^2/6 (closed form).
-    shape = (ay[None, :] ** 2 - xs ** 2) / (a * a)                           # 1 - x^2/a^2 - y^2/b^2
-    shape_sum = dy * float(np.sum((4.0 / 3.0 * ay ** 3 + ay * dxs ** 2 / 6.0) / (a * a)))
-    pn = (N / shape_sum) * shape
+    shape_sum = dy * float(np.sum(4.0 / 3.0 * ay ** 3 + ay * dxs ** 2 / 6.0))
+    pn = (N / shape_sum) * (ay * ay - xs * xs)           # = p0' (1 - x^2/a^2 - y^2/b^2)
     bound = mu * pn if math.isfinite(mu) else np.full_like(pn, np.inf)
 
-    px_all = np.empty((nx, ny))
-    py_all = np.empty((nx, ny))
+    p_all = np.empty((nx, ny), dtype=complex)
     scale_all = np.empty((nx, ny))
-    px = np.zeros(ny)
-    py = np.zeros(ny)
+    p = np.zeros(ny, dtype=complex)
     with np.errstate(divide="ignore", invalid="ignore"):
         for i in range(nx):
-            px = px + dpx[i]
-            py = py + dpy[i]
+            p = p + dp[i]
             # fmin ignores the NaN of 0/0 (zero traction under a zero bound): no scaling there.
-            f = np.fmin(1.0, bound[i] / np.sqrt(px * px + py * py))
-            px *= f
-            py *= f
-            px_all[i] = px
-            py_all[i] = py
+            f = np.fmin(1.0, bound[i] / np.abs(p))
+            p *= f
+            p_all[i] = p
             scale_all[i] = f
-    dx_all = np.broadcast_to(dxs, (nx, ny))
-    return FastsimField(x=xs, y=np.broadcast_to(y, (nx, ny)), dx=dx_all, dy=dy,
-                        px=px_all, py=py_all, pn=pn, stick=scale_all >= 1.0)
+    return xs, y, dxs, dy, p_all, pn, scale_all >= 1.0
 
 
 def _validate(a, b, N, xi, eta, phi, G, nu, mu, nx, ny, coefficients):
@@ -147,7 +146,9 @@ def fastsim_field(a: float, b: float, N: float, xi: float, eta: float, phi: floa
                   coefficients: Optional[tuple[float, float, float]] = None) -> FastsimField:
     """FASTSIM traction distribution on the patch (arguments as :func:`fastsim`)."""
     coefficients = _validate(a, b, N, xi, eta, phi, G, nu, mu, nx, ny, coefficients)
-    return _solve(a, b, N, xi, eta, phi, G, mu, coefficients, nx, ny)
+    xs, y, dxs, dy, p, pn, stick = _solve(a, b, N, xi, eta, phi, G, mu, coefficients, nx, ny)
+    return FastsimField(x=xs, y=np.broadcast_to(y, (nx, ny)).copy(), dx=np.broadcast_to(dxs, (nx, ny)).copy(),
+                        dy=dy, px=p.real.copy(), py=p.imag.copy(), pn=pn, stick=stick)
 
 
 def fastsim(a: float, b: float, N: float, xi: float, eta: float, phi: float,
@@ -164,18 +165,22 @@ def fastsim(a: float, b: float, N: float, xi: float, eta: float, phi: float,
 
     Returns a :class:`CreepResult` with Fx, Fy (N) and Mz (N m, about +z through the patch centre)
     on the wheel, and adhesion = stick area / patch area of the grid. N = 0 gives zero forces.
-    Properties (tested): |F| -> G c^2 C11 |xi| etc. as creepage -> 0; |F| -> mu N at large
-    creepage; grid convergence about second order (see tests/contact_model/test_creep.py).
+    Properties (tested in tests/contact_model/test_creep.py): |F| -> G c^2 C11 |xi| etc. as
+    creepage -> 0 (the grid adds 1/(2 ny^2)); |F| = mu N in full sliding; grid convergence of
+    second order while the traction keeps one direction (no spin), first order with spin (the
+    scale-back-to-bound step is a first-order projection when the traction turns in the slip zone).
+    Cost about 70 / 100 / 170 µs at 10x10 / 20x20 / 40x40 (benchmarks/contact_cost.py).
     """
     coefficients = _validate(a, b, N, xi, eta, phi, G, nu, mu, nx, ny, coefficients)
     if N == 0.0:
         still = xi == 0.0 and eta == 0.0 and phi == 0.0
         return CreepResult(Fx=0.0, Fy=0.0, Mz=0.0, adhesion=1.0 if still else 0.0,
                            xi=xi, eta=eta, phi=phi, law="fastsim")
-    fld = _solve(a, b, N, xi, eta, phi, G, mu, coefficients, nx, ny)
-    w = fld.dx * fld.dy                                                # cell areas
-    fx = float(np.sum(fld.px * w))
-    fy = float(np.sum(fld.py * w))
-    mz = float(np.sum((fld.x * fld.py - fld.y * fld.px) * w))
-    adhesion = float(np.sum(w[fld.stick]) / np.sum(w))
+    xs, y, dxs, dy, p, _, stick = _solve(a, b, N, xi, eta, phi, G, mu, coefficients, nx, ny)
+    # Midpoint sums; the cell area dx_j dy is constant along a strip.
+    f = complex(p.sum(axis=0) @ dxs) * dy
+    fx, fy = f.real, f.imag
+    mz = float(((xs * p.imag).sum(axis=0) - y * p.real.sum(axis=0)) @ dxs) * dy
+    # Same dot-product path for numerator and denominator: full stick gives exactly 1.0.
+    adhesion = float(stick.sum(axis=0) @ dxs) / float(np.full(ny, nx) @ dxs)
     return CreepResult(Fx=fx, Fy=fy, Mz=mz, adhesion=adhesion, xi=xi, eta=eta, phi=phi, law="fastsim")
