@@ -26,11 +26,11 @@ Discretisation (Kalker's): ``ny`` lateral strips of equal width 2b/ny, each divi
 of equal length 2a(y_j)/nx; tractions live at the cell centres and the forces are midpoint sums.
 Within a step the creep increments are integrated exactly (the spin term in x is linear), so in
 full stick the traction is exact at every centre. The discrete pressure is rescaled so that its
-midpoint sum is exactly N (the rescaling factor is 1 + O(1/nx^2) and makes full sliding give
+midpoint sum is exactly N (the rescaling factor is 1 + O(h^2) and makes full sliding give
 |F| = mu N to round-off). Accuracy: second order in the cell size while the traction keeps one
-direction (pure or combined xi, eta without spin), first order with spin, where the traction turns
-inside the slip zone and the scale-back step is a first-order projection. The march loops over the nx cells in Python with numpy across the ny
-strips; nothing else is per-element Python.
+direction (pure or combined xi, eta without spin), first order with spin, where the traction
+turns inside the slip zone and the scale-back step is a first-order projection. The march loops
+over the nx cells in Python with numpy across the ny strips; nothing else is per-element Python.
 
 Public API: :func:`fastsim` (-> :class:`~contact_model.creep_result.CreepResult`),
 :func:`fastsim_field` (-> :class:`FastsimField`, the traction distribution) and
