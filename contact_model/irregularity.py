@@ -1,0 +1,108 @@
+"""Vertical rail irregularities r(x): depth of the running surface below its ideal level.
+
+Sign: r > 0 is a dip (the surface lies lower, so the wheel drops). x is the position along the
+track (m). Every profile is continuous with a continuous slope, so the contact force sees no
+artificial kink: files are interpolated with a monotone cubic (PCHIP, C1), built-in shapes are C1
+by construction.
+"""
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+from scipy.interpolate import PchipInterpolator
+
+PROFILE_DEPTH_COLUMNS = ("z_m", "dz_m")  # rail profile files, and Part I dz.csv written by `railcosim crack`
+
+
+class ProfileError(ValueError):
+    """A rail profile file or shape definition that cannot be used; the text names file and problem."""
+
+
+@dataclass(frozen=True)
+class Irregularity:
+    """A callable depth profile r(x) (m) with a short description for logs."""
+
+    depth: Callable[[np.ndarray], np.ndarray]
+    description: str
+
+    def __call__(self, x):
+        return self.depth(np.asarray(x, dtype=float))
+
+
+def no_irregularity() -> Irregularity:
+    """A perfectly even rail."""
+    return Irregularity(lambda x: np.zeros_like(x), "none")
+
+
+def cosine_dip(depth: float, length: float, centre: float) -> Irregularity:
+    """A dip r = depth/2 (1 + cos(2 pi (x - centre)/length)) for |x - centre| < length/2, else 0 (m)."""
+    if not depth >= 0:
+        raise ProfileError(f"cosine dip: depth must be >= 0 m, got {depth!r}")
+    if not length > 0:
+        raise ProfileError(f"cosine dip: length must be > 0 m, got {length!r}")
+
+    def r(x):
+        s = (x - centre) / length
+        return np.where(np.abs(s) < 0.5, 0.5 * depth * (1 + np.cos(2 * math.pi * s)), 0.0)
+
+    return Irregularity(r, f"cosine dip depth={depth:g} m length={length:g} m centre={centre:g} m")
+
+
+def read_profile_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Read a two-column CSV with header ``x_m,z_m`` (or ``x_m,dz_m``); returns (x, r) in m."""
+    path = Path(path)
+    if not path.is_file():
+        raise ProfileError(f"{path}: rail profile file not found")
+    with path.open(newline="") as fh:
+        reader = csv.reader(row for row in fh if row.strip() and not row.lstrip().startswith("#"))
+        header = [h.strip() for h in next(reader, [])]
+        if len(header) != 2 or header[0] != "x_m" or header[1] not in PROFILE_DEPTH_COLUMNS:
+            raise ProfileError(
+                f"{path}: header must be 'x_m,z_m' or 'x_m,dz_m' (position m, depth m positive downward), got {','.join(header)!r}"
+            )
+        rows = []
+        for lineno, row in enumerate(reader, start=2):
+            try:
+                rows.append((float(row[0]), float(row[1])))
+            except (ValueError, IndexError):
+                raise ProfileError(f"{path}:{lineno}: expected two numbers, got {row!r}") from None
+    if len(rows) < 2:
+        raise ProfileError(f"{path}: a profile needs at least two points, got {len(rows)}")
+    data = np.array(rows)
+    x, r = data[:, 0], data[:, 1]
+    if np.any(np.diff(x) <= 0):
+        raise ProfileError(f"{path}: x_m must increase strictly from row to row")
+    return x, r
+
+
+def tabulated_profile(x: np.ndarray, r: np.ndarray, place_deepest_at: float | None = None,
+                      shift: float = 0.0, description: str = "table") -> Irregularity:
+    """A C1 profile through points (x, r); outside the table the end depths are held.
+
+    place_deepest_at: if given, the profile is shifted so its deepest point lies at this x (m);
+    otherwise it is shifted by ``shift`` (m).
+    """
+    x = np.asarray(x, float)
+    r = np.asarray(r, float)
+    if place_deepest_at is not None:
+        shift = place_deepest_at - x[int(np.argmax(r))]
+    xs = x + shift
+    spline = PchipInterpolator(xs, r, extrapolate=False)
+    lo, hi = (xs[0], r[0]), (xs[-1], r[-1])
+
+    def depth(q):
+        out = spline(np.clip(q, lo[0], hi[0]))
+        return np.where(q < lo[0], lo[1], np.where(q > hi[0], hi[1], out))
+
+    return Irregularity(depth, f"{description} shifted by {shift:g} m, max depth {r.max():g} m")
+
+
+def profile_from_file(path: str | Path, place_deepest_at: float | None = None, shift: float = 0.0) -> Irregularity:
+    """A rail profile from a CSV file (see read_profile_csv), placed along the track."""
+    x, r = read_profile_csv(path)
+    return tabulated_profile(x, r, place_deepest_at, shift, description=str(path))

@@ -1,0 +1,1 @@
+"""railcosim FMUs: FMI-free models with thin pythonfmu adapters, and the build pipeline (fmus.build)."""

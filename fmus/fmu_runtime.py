@@ -1,0 +1,218 @@
+"""The pythonfmu adapter base shared by every railcosim FMU.
+
+Contract of a ``RailcosimSlave`` subclass (the FMI 2.0 co-simulation lifecycle is enforced by the
+importer; this class supplies the semantics):
+
+* ``__init__`` declares parameters, inputs and outputs with ``add_parameter``/``add_input``/
+  ``add_output`` (value references follow declaration order; importers resolve names from
+  modelDescription.xml).
+* ``build_model()`` makes the FMI-free model from ``self.params`` (called lazily once the
+  parameters are final, at the first output request in initialization mode or at exit).
+* ``initial_outputs(u)`` gives outputs in initialization mode from the current inputs (outputs may
+  depend on inputs there, so an importer can iterate the initial algebraic loop).
+* ``initialize(u)`` puts the model in its initial (static-equilibrium) state at exit from
+  initialization mode and returns the outputs.
+* ``advance(t, h, u_start, u_end)`` integrates one communication step. Inputs set before
+  ``doStep(t, h)`` are the values at ``t + h``; the values at ``t`` are those accepted at the
+  previous step, kept in the FMU state. With the parameter ``input_interpolation = "linear"``
+  (default) the model sees inputs varying linearly across the step (second order in h), with
+  ``"hold"`` it sees the new values over the whole step (zero-order hold, first order).
+
+The FMU state (``canGetAndSetFMUstate``) is complete: the model's ``state`` dict, current and
+previous inputs, outputs and time are copied on get and again on set, so a saved state can be
+restored any number of times.
+"""
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import sys
+from abc import abstractmethod
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real, String
+from pythonfmu.enums import Fmi2Status
+
+# pythonfmu 0.7.0's findClass (PySlaveInstance.cpp) calls Py_DECREF on the dict returned by
+# PyModule_GetDict, a *borrowed* reference, once per fmi2Instantiate. Each instantiation thus
+# steals one reference from the slave module's globals dict, which is eventually freed while still
+# in use: the heap corruption seen at interpreter exit. Every instantiation adds one reference here
+# to balance it; the dicts live until the interpreter ends, as module dicts do anyway.
+_BALANCING_REFERENCES: list[dict] = []
+
+_LOADED_DIGESTS: dict[str, str] = {}  # module name -> sha256 of the source it was loaded from
+
+INTERPOLATION_MODES = ("linear", "hold")
+
+
+def balance_pythonfmu_module_dict(module_name: str) -> None:
+    """Add the reference that pythonfmu 0.7.0 will wrongly release from ``module_name``'s dict."""
+    module = sys.modules.get(module_name)
+    if module is not None:
+        _BALANCING_REFERENCES.append(module.__dict__)
+
+
+def copy_state(state: dict[str, Any]) -> dict[str, Any]:
+    """An independent copy of a model state dict (numpy arrays and plain values)."""
+    return {k: (v.copy() if isinstance(v, np.ndarray) else copy.deepcopy(v)) for k, v in state.items()}
+
+
+class RailcosimSlave(Fmi2Slave):
+    """Base adapter: named scalar ports over numpy vectors, first-order-hold inputs, full state."""
+
+    author = "railcosim"
+    license = "Apache-2.0"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        balance_pythonfmu_module_dict(type(self).__module__)
+        verify_shipped_sources(self.resources)
+        self.params: dict[str, Any] = {}
+        self._input_names: list[str] = []
+        self._output_names: list[str] = []
+        self.u = np.zeros(0)
+        self.u_prev = np.zeros(0)
+        self.y = np.zeros(0)
+        self.time = 0.0
+        self.model = None
+        self._initializing = True
+        self.add_parameter("input_interpolation", "linear",
+                           "how inputs vary across a step: 'linear' from the last accepted values (2nd order) or 'hold'")
+
+    # ----------------------------------------------------------------- declarations
+    def add_parameter(self, name: str, default, description: str) -> None:
+        """A fixed parameter (Real for numbers, String for text) with its default value."""
+        self.params[name] = default
+
+        def getter():
+            return self.params[name]
+
+        def setter(value):
+            self.params[name] = value
+            self.model = None  # rebuilt from the new parameters
+
+        kind = String if isinstance(default, str) else Real
+        self.register_variable(kind(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+                                    description=description, getter=getter, setter=setter))
+
+    def add_input(self, name: str, start: float, description: str) -> None:
+        """A continuous Real input with its start value."""
+        j = len(self._input_names)
+        self._input_names.append(name)
+        self.u = np.append(self.u, float(start))
+        self.u_prev = self.u.copy()
+
+        def setter(value):
+            self.u[j] = value
+
+        self.register_variable(Real(name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
+                                    description=description, getter=lambda: self.u[j], setter=setter))
+
+    def add_output(self, name: str, description: str) -> None:
+        """A continuous Real output (initial exact, start 0)."""
+        j = len(self._output_names)
+        self._output_names.append(name)
+        self.y = np.append(self.y, 0.0)
+        self.register_variable(Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+                                    initial=Fmi2Initial.exact, description=description, getter=lambda: self.y[j]))
+
+    # ----------------------------------------------------------------- subclass hooks
+    @abstractmethod
+    def build_model(self):
+        """See the class docstring."""
+
+    @abstractmethod
+    def initial_outputs(self, u: np.ndarray) -> np.ndarray:
+        """See the class docstring."""
+
+    @abstractmethod
+    def initialize(self, u: np.ndarray) -> np.ndarray:
+        """See the class docstring."""
+
+    @abstractmethod
+    def advance(self, t: float, h: float, u_start: np.ndarray, u_end: np.ndarray) -> np.ndarray:
+        """See the class docstring."""
+
+    # ----------------------------------------------------------------- FMI semantics
+    def _model(self):
+        if self.model is None:
+            mode = self.params["input_interpolation"]
+            if mode not in INTERPOLATION_MODES:
+                raise ValueError(f"parameter input_interpolation must be one of {INTERPOLATION_MODES}, got {mode!r}")
+            self.model = self.build_model()
+        return self.model
+
+    def get_real(self, vrs):
+        if self._initializing and self._output_names:
+            self._model()
+            self.y = np.asarray(self.initial_outputs(self.u.copy()), dtype=float)
+        return super().get_real(vrs)
+
+    def setup_experiment(self, start_time, stop_time, tolerance):
+        self.time = float(start_time)
+
+    def exit_initialization_mode(self):
+        self._model()
+        self.y = np.asarray(self.initialize(self.u.copy()), dtype=float)
+        self.u_prev = self.u.copy()
+        self._initializing = False
+
+    def do_step(self, current_time, step_size):
+        u_end = self.u.copy()
+        u_start = self.u_prev if self.params["input_interpolation"] == "linear" else u_end
+        try:
+            self.y = np.asarray(self.advance(current_time, step_size, u_start, u_end), dtype=float)
+        except Exception as exc:  # reported through the FMI logger, then fmi2Error
+            self.log(f"{type(self).__name__}.do_step at t={current_time:.9g} s: {exc}", Fmi2Status.error)
+            raise
+        self.u_prev = u_end
+        self.time = current_time + step_size
+        return True
+
+    def _get_fmu_state(self):
+        return {
+            "model_state": copy_state(self.model.state) if self.model is not None else None,
+            "u": self.u.copy(), "u_prev": self.u_prev.copy(), "y": self.y.copy(),
+            "time": self.time, "initializing": self._initializing, "params": dict(self.params),
+        }
+
+    def _set_fmu_state(self, state):
+        self.params = dict(state["params"])
+        self.u = state["u"].copy()
+        self.u_prev = state["u_prev"].copy()
+        self.y = state["y"].copy()
+        self.time = state["time"]
+        self._initializing = state["initializing"]
+        if state["model_state"] is not None:
+            self._model().state = copy_state(state["model_state"])
+
+
+def verify_shipped_sources(resources: str | None) -> None:
+    """Refuse to run if this process already loaded railcosim modules other than the ones shipped.
+
+    pythonfmu imports FMU code into the host interpreter, so two FMUs built from different railcosim
+    sources would silently share whichever module was imported first. A module's digest is taken
+    when first verified (its file may be gone later, e.g. an FMU unpacked to a temporary folder).
+    """
+    if not resources:
+        return
+    manifest_path = Path(resources) / "railcosim_manifest.json"
+    if not manifest_path.is_file():
+        return
+    for rel, digest in json.loads(manifest_path.read_text()).items():
+        module_name = rel[:-3].replace("/", ".").removesuffix(".__init__")
+        module = sys.modules.get(module_name)
+        if module is None:
+            continue
+        if module_name not in _LOADED_DIGESTS:
+            source = Path(getattr(module, "__file__", "") or "")
+            if not source.is_file():
+                continue
+            _LOADED_DIGESTS[module_name] = hashlib.sha256(source.read_bytes()).hexdigest()
+        if _LOADED_DIGESTS[module_name] != digest:
+            raise RuntimeError(
+                f"FMU resources {resources} ship {rel} with another content than the module {module_name} "
+                f"already loaded in this process: rebuild the FMU (railcosim build) or run it in its own process")

@@ -1,0 +1,129 @@
+"""Lumped track under each wheel with support stiffness varying periodically over the sleepers.
+
+Per wheel i: an effective rail mass on an effective pad spring/damper, a sleeper mass on an
+effective ballast spring/damper (two degrees of freedom, z positive downward, from the unloaded
+track). The pad and ballast stiffnesses are scaled by s(x) = 1 - alpha (1 - cos(2 pi (x - x_s)/l_s))/2
+at the wheel's position x: s = 1 over a sleeper (x = x_s + n l_s) and 1 - alpha at mid-span, the
+parametric excitation of sleeper passing at frequency v/l_s.
+
+Calibration (defaults): per-rail-seat set T1 of the reference sheet (pad 300 MN/m, ballast
+159 MN/m, half-sleeper 150 kg, pad 50 kN s/m, ballast 60 kN s/m) scaled by the effective number of
+seats n_eff = K_static / k_seat so that the static stiffness over a sleeper is 2.03e8 N/m (source
+paper). Effective rail mass 1.5 m'/beta, the low-frequency mass of an infinite Winkler beam
+(dynamic stiffness 2k/beta (1 - w^2 m'/k)^(3/4)). alpha = 0.025 from a static discretely supported
+Euler-Bernoulli beam (EI 6.38e6 N m^2, seats 104 MN/m every 0.6 m), whose stiffness at mid-span is
+2.5 % below that over a sleeper.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+N_WHEELS = 4
+
+
+def lumped_periodic_parameters() -> dict[str, float]:
+    """Default lumped track (units in the keys); derivation in the module docstring."""
+    seat_pad, seat_ballast = 300e6, 159e6  # reference sheet section 3, set T1
+    seat_series = seat_pad * seat_ballast / (seat_pad + seat_ballast)
+    static = 2.03e8  # source paper: average vertical static stiffness
+    n_eff = static / seat_series
+    rail_mass_per_m, EI = 60.2, 6.38e6  # UIC60, reference sheet section 2
+    winkler_k = (static / 2) ** (4 / 3) / (4 * EI) ** (1 / 3)  # from K = 2k/beta, beta = (k/4EI)^(1/4)
+    beta = (winkler_k / (4 * EI)) ** 0.25
+    return {
+        "rail_mass_kg": 1.5 * rail_mass_per_m / beta,
+        "sleeper_mass_kg": 150.0 * n_eff,
+        "pad_stiffness_N_per_m": seat_pad * n_eff,
+        "pad_damping_N_s_per_m": 50e3 * n_eff,
+        "ballast_stiffness_N_per_m": seat_ballast * n_eff,
+        "ballast_damping_N_s_per_m": 60e3 * n_eff,
+        "stiffness_variation": 0.025,
+        "sleeper_spacing_m": 0.6,
+        "first_sleeper_x_m": 0.0,
+        "max_internal_step_s": 1e-4,
+    }
+
+
+class LumpedPeriodicTrack:
+    """Four independent rail-pad-sleeper-ballast oscillators, one under each wheel.
+
+    ``state['x']`` has shape (4, 4): per wheel [z_rail, z_sleeper, v_rail, v_sleeper] (m, m/s).
+    Inputs per wheel: position x (m) and load F (N, compression positive, pushing the rail down).
+    Integration: trapezoidal rule (A-stable, second order) with the position-dependent matrices
+    evaluated at both ends of each internal step.
+    """
+
+    def __init__(self, params: dict[str, float]):
+        self.p = params
+        for key in ("rail_mass_kg", "sleeper_mass_kg", "pad_stiffness_N_per_m", "ballast_stiffness_N_per_m",
+                    "sleeper_spacing_m", "max_internal_step_s"):
+            if not params[key] > 0:
+                raise ValueError(f"lumped_periodic parameter {key} must be positive, got {params[key]!r}")
+        if not 0 <= params["stiffness_variation"] < 1:
+            raise ValueError(f"lumped_periodic parameter stiffness_variation must lie in [0, 1), got {params['stiffness_variation']!r}")
+        self.state = {"x": np.zeros((N_WHEELS, 4))}
+
+    def support_factor(self, x: np.ndarray) -> np.ndarray:
+        """s(x): 1 over a sleeper, 1 - alpha at mid-span."""
+        p = self.p
+        phase = 2 * math.pi * (np.asarray(x) - p["first_sleeper_x_m"]) / p["sleeper_spacing_m"]
+        return 1 - p["stiffness_variation"] * 0.5 * (1 - np.cos(phase))
+
+    def static_stiffness(self, x: np.ndarray) -> np.ndarray:
+        """Static stiffness under a wheel at x (N/m)."""
+        s = self.support_factor(x)
+        kp, kb = self.p["pad_stiffness_N_per_m"] * s, self.p["ballast_stiffness_N_per_m"] * s
+        return kp * kb / (kp + kb)
+
+    def _matrices(self, x: np.ndarray) -> np.ndarray:
+        """State matrices A (4 wheels x 4 x 4) at wheel positions x; input enters as F/m_rail."""
+        p = self.p
+        s = self.support_factor(x)
+        kp, kb = p["pad_stiffness_N_per_m"] * s, p["ballast_stiffness_N_per_m"] * s
+        cp, cb = p["pad_damping_N_s_per_m"], p["ballast_damping_N_s_per_m"]
+        mr, ms = p["rail_mass_kg"], p["sleeper_mass_kg"]
+        A = np.zeros((len(s), 4, 4))
+        A[:, 0, 2] = A[:, 1, 3] = 1.0
+        A[:, 2, 0], A[:, 2, 1], A[:, 2, 2], A[:, 2, 3] = -kp / mr, kp / mr, -cp / mr, cp / mr
+        A[:, 3, 0], A[:, 3, 1] = kp / ms, -(kp + kb) / ms
+        A[:, 3, 2], A[:, 3, 3] = cp / ms, -(cp + cb) / ms
+        return A
+
+    def initialize(self, x: np.ndarray, F: np.ndarray) -> None:
+        """Static equilibrium under loads F (N) at positions x (m)."""
+        s = self.support_factor(x)
+        kp, kb = self.p["pad_stiffness_N_per_m"] * s, self.p["ballast_stiffness_N_per_m"] * s
+        st = np.zeros((N_WHEELS, 4))
+        st[:, 1] = F / kb
+        st[:, 0] = F / kb + F / kp
+        self.state["x"] = st
+
+    def rail(self, x_state: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Rail displacement (m) and velocity (m/s) under each wheel."""
+        st = self.state["x"] if x_state is None else x_state
+        return st[:, 0].copy(), st[:, 2].copy()
+
+    def derivative(self, x_state: np.ndarray, x: np.ndarray, F: np.ndarray) -> np.ndarray:
+        """d(state)/dt for wheel positions x (m) and loads F (N)."""
+        d = np.einsum("wij,wj->wi", self._matrices(x), x_state)
+        d[:, 2] += F / self.p["rail_mass_kg"]
+        return d
+
+    def advance(self, h: float, x0: np.ndarray, x1: np.ndarray, F0: np.ndarray, F1: np.ndarray) -> None:
+        """Advance by h (s) with positions and loads linear from (x0, F0) to (x1, F1)."""
+        n = max(1, math.ceil(h / self.p["max_internal_step_s"] - 1e-9))
+        st = self.state["x"]
+        eye = np.eye(4)
+        mr = self.p["rail_mass_kg"]
+        for j in range(n):
+            a, b = j / n, (j + 1) / n
+            xa, xb = x0 + a * (x1 - x0), x0 + b * (x1 - x0)
+            Fa, Fb = F0 + a * (F1 - F0), F0 + b * (F1 - F0)
+            dt = h / n
+            Aa, Ab = self._matrices(xa), self._matrices(xb)
+            rhs = st + 0.5 * dt * np.einsum("wij,wj->wi", Aa, st)
+            rhs[:, 2] += 0.5 * dt * (Fa + Fb) / mr
+            st = np.linalg.solve(eye - 0.5 * dt * Ab, rhs[..., None])[..., 0]
+        self.state["x"] = st

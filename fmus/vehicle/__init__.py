@@ -1,0 +1,1 @@
+"""Vehicle models (FMI-free) and their FMU adapters."""

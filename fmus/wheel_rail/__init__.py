@@ -1,0 +1,1 @@
+"""Wheel-rail interface FMU adapters over contact_model."""

@@ -1,0 +1,1 @@
+"""The railcosim master: scenarios, FMU slaves, coupling algorithms, observers, CLI."""

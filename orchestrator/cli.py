@@ -1,0 +1,205 @@
+"""The railcosim command line. User mistakes print a message and exit 2; internal faults show a traceback.
+
+Exit codes: 0 success, 1 internal fault, 2 scenario/input problem, 3 coupling did not converge,
+4 an FMU reported an error, 5 verification above tolerance, 130 interrupted.
+"""
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+from pathlib import Path
+
+from orchestrator.errors import CouplingError, FmuError, RailcosimError, ScenarioError
+
+EXIT_CODES = ((ScenarioError, 2), (CouplingError, 3), (FmuError, 4))
+
+
+def _add_scenario_overrides(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the shipped default scenario)")
+    p.add_argument("--stop-time", type=float, help="override simulation.stop_time (s)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override any scenario key, e.g. coupling.algorithm=jacobi or "
+                        "fmus.vehicle.parameters.speed_m_per_s=33.3 (repeatable)")
+    p.add_argument("--track", metavar="NAME|PATH", help="replace the track FMU by a built-in name or a .fmu path")
+
+
+def _load(args, out=None):
+    from orchestrator.scenario import load_scenario
+
+    return load_scenario(args.scenario, overrides=args.set, track=args.track, stop_time=args.stop_time, out=out)
+
+
+def cmd_run(args) -> int:
+    from orchestrator.execution import default_log_path, run_scenario
+    from orchestrator.mcap_log import McapObserver
+    from orchestrator.observers import ProgressObserver
+
+    scenario = _load(args, out=args.out)
+    observers = []
+    log_path = None
+    if scenario.log.enabled:
+        log_path = default_log_path(scenario)
+        observers.append(McapObserver(log_path, scenario.log.flush_every_steps, scenario.log.iterations))
+    if not args.no_progress:
+        observers.append(ProgressObserver())
+    try:
+        s = run_scenario(scenario, observers)
+    except RailcosimError:
+        if log_path is not None:
+            print(f"partial log written to {log_path}", file=sys.stderr)
+        raise
+    print(f"run finished: {s.steps} steps of {scenario.step_ns * 1e-9:g} s in {s.wall_seconds:.2f} s wall "
+          f"({s.seconds_inside_fmus:.2f} s inside FMUs); iterations total {s.total_iterations}, "
+          f"mean {s.total_iterations / max(s.steps, 1):.2f}, max {s.max_iterations}")
+    if s.nonconverged_steps:
+        print(f"warning: {s.nonconverged_steps} steps accepted without convergence")
+    for key, value in s.peak_outputs.items():
+        print(f"  {key}: {value:.6g}")
+    print(f"log: {log_path}" if log_path else "log: disabled (log.enabled = false)")
+    return 0
+
+
+def cmd_validate(args) -> int:
+    from orchestrator.execution import resolve_fmu_paths
+    from orchestrator.slave import FmuSlave
+    from orchestrator.wiring import resolve_wiring
+
+    scenario = _load(args)
+    paths = resolve_fmu_paths(scenario)
+    slaves = {n: FmuSlave(n, p, scenario.fmus[n].parameters) for n, p in paths.items()}
+    try:
+        wiring = resolve_wiring(scenario, {n: s.model_description for n, s in slaves.items()})
+    finally:
+        for s in slaves.values():
+            s.close()
+    print(f"{scenario.file}: valid: {len(scenario.fmus)} FMUs, {len(wiring.connections)} connections, "
+          f"{scenario.n_steps} steps of {scenario.step_ns * 1e-9:g} s, {scenario.coupling.algorithm}/"
+          f"{scenario.coupling.acceleration}")
+    return 0
+
+
+def cmd_build(args) -> int:
+    from fmus.build import FMU_SPECS, ensure_built
+
+    names = args.names or list(FMU_SPECS)
+    unknown = [n for n in names if n not in FMU_SPECS]
+    if unknown:
+        raise ScenarioError([f"unknown FMU {n!r}; built-in FMUs: {', '.join(FMU_SPECS)}" for n in unknown])
+    for name, (path, rebuilt) in ensure_built(names, force=args.force).items():
+        print(f"{name}: {path} ({'built' if rebuilt else 'up to date'})")
+    return 0
+
+
+def cmd_verify(args) -> int:
+    from orchestrator.verification import verify
+
+    overrides = list(args.set)
+    if args.step is not None:
+        overrides.append(f"simulation.step={args.step!r}")
+    if args.algorithm is not None:
+        overrides.append(f"coupling.algorithm={args.algorithm!r}".replace("'", '"'))
+    if args.acceleration is not None:
+        overrides.append(f"coupling.acceleration={args.acceleration!r}".replace("'", '"'))
+    args.set = overrides
+    result = verify(_load(args))
+    print(result.line())
+    if result.max_force_error > args.tol:
+        print(f"verification failed: max_force_error {result.max_force_error:.3g} > tol {args.tol:g}", file=sys.stderr)
+        return 5
+    return 0
+
+
+def cmd_inspect(args) -> int:
+    from orchestrator.log_reader import inspect_log
+
+    print(inspect_log(Path(args.log)))
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from orchestrator.log_reader import plot_signals
+
+    out = plot_signals(Path(args.log), args.signals, Path(args.out) if args.out else None)
+    print(f"plot written to {out}")
+    return 0
+
+
+def cmd_crack(args) -> int:
+    from contact_model.crack import cli as crack_cli
+
+    return crack_cli.run(args)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="railcosim", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command")
+
+    p = sub.add_parser("run", help="run a scenario (default: the shipped default scenario) and log it to MCAP")
+    _add_scenario_overrides(p)
+    p.add_argument("--out", help="MCAP file or folder (overrides log.path)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("validate", help="check a scenario against its FMUs without running it")
+    _add_scenario_overrides(p)
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("build", help="build the built-in FMUs into fmus/build/ (only stale ones unless --force)")
+    p.add_argument("names", nargs="*", help="FMU names (default: all)")
+    p.add_argument("--force", action="store_true")
+    p.set_defaults(func=cmd_build)
+
+    p = sub.add_parser("verify", help="compare the co-simulation with the monolithic reference solution")
+    _add_scenario_overrides(p)
+    p.add_argument("--step", type=float, help="macro step (s)")
+    p.add_argument("--algorithm", help="coupling algorithm")
+    p.add_argument("--acceleration", help="acceleration scheme")
+    p.add_argument("--tol", type=float, default=0.01, help="max force error relative to the static load (default 0.01)")
+    p.set_defaults(func=cmd_verify)
+
+    p = sub.add_parser("inspect", help="print topics, message counts, time range and metadata of an MCAP log")
+    p.add_argument("log")
+    p.set_defaults(func=cmd_inspect)
+
+    p = sub.add_parser("plot", help="plot signals of an MCAP log, e.g. wheel_rail.wheel[1].Fz")
+    p.add_argument("log")
+    p.add_argument("signals", nargs="+", help="INSTANCE.VARIABLE (FMI name) or /topic.field")
+    p.add_argument("--out", help="PNG file (default: next to the log)")
+    p.set_defaults(func=cmd_plot)
+
+    try:
+        from contact_model.crack import cli as crack_cli
+    except ImportError:
+        crack_cli = None
+    if crack_cli is not None:
+        p = sub.add_parser("crack", help="Part I: quasi-static rolling over the cracked rail: dz(x), K_I, K_II(x)")
+        crack_cli.add_arguments(p)
+        p.set_defaults(func=cmd_crack)
+    return parser
+
+
+def _terminate(signum, frame):
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    signal.signal(signal.SIGTERM, _terminate)
+    try:
+        return args.func(args)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except (RailcosimError, FileNotFoundError, ValueError) as exc:
+        code = next((c for cls, c in EXIT_CODES if isinstance(exc, cls)), 2)
+        print(f"railcosim {args.command}: error: {exc}", file=sys.stderr)
+        return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

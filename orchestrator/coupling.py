@@ -1,0 +1,158 @@
+"""Coupling algorithms: explicit Jacobi and Gauss-Seidel, and implicit fixed-point coupling.
+
+All schemes keep the vector Y of every instance's outputs at the last accepted communication
+point and step from t to t + h. Inputs set before a doStep are the coupling values for t + h
+(railcosim FMUs interpolate from their previous inputs, see fmus/fmu_runtime.py).
+
+* ``Jacobi``: every instance reads Y(t), all step in parallel.
+* ``GaussSeidel``: instances step in order; each reads the fresh outputs of instances earlier in
+  the order and Y(t) of later ones.
+* ``Implicit``: the Gauss-Seidel sweep is a map x -> H(x) of the values on the backward (cut)
+  connections; every step saves all FMU states, then repeats restore -> sweep until the residual
+  H(x) - x satisfies |r| <= abs_tol + rel_tol |H(x)| componentwise, with an acceleration scheme
+  proposing each new x. Non-convergence raises CouplingError or, on request, is accepted with a
+  warning.
+"""
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from orchestrator.acceleration import make_acceleration
+from orchestrator.errors import CouplingError, ScenarioError
+from orchestrator.scenario import CouplingConfig
+from orchestrator.slave import CoSimSlave
+from orchestrator.wiring import Wiring
+
+IterationCallback = Callable[[float, int, float, float], None]  # (t, iteration, residual norm, max ratio)
+
+
+@dataclass
+class StepReport:
+    """Diagnostics of one macro step."""
+
+    iterations: int = 1
+    converged: bool = True
+    residual_norm: float = 0.0
+    residual_max_ratio: float = 0.0
+    relaxation: float = 1.0
+    residual_history: list[float] = field(default_factory=list)
+
+
+class CouplingScheme(ABC):
+    """Shared machinery: the accepted output vector, the inputs last set, one ordered sweep."""
+
+    def __init__(self, slaves: dict[str, CoSimSlave], wiring: Wiring, config: CouplingConfig):
+        self.slaves, self.wiring, self.config = slaves, wiring, config
+        self.Y = np.zeros(wiring.n_outputs)
+        self.inputs = {name: np.zeros(len(wiring.inputs[name])) for name in wiring.order}
+        self.on_iteration: IterationCallback | None = None
+
+    def outputs_of(self, name: str, Y: np.ndarray | None = None) -> np.ndarray:
+        Y = self.Y if Y is None else Y
+        off = self.wiring.offsets[name]
+        return Y[off:off + len(self.wiring.outputs[name])]
+
+    def _run(self, name: str, u: np.ndarray, t: float, h: float, rollback: bool, Y_out: np.ndarray) -> None:
+        slave = self.slaves[name]
+        slave.set_inputs(u)
+        self.inputs[name] = u
+        slave.do_step(t, h, rollback)
+        off = self.wiring.offsets[name]
+        Y_out[off:off + len(self.wiring.outputs[name])] = slave.get_outputs()
+
+    def sweep(self, t: float, h: float, Y_work: np.ndarray, rollback: bool) -> None:
+        """Step all instances in order, each reading Y_work as it stands, writing its outputs into it."""
+        for name in self.wiring.order:
+            self._run(name, Y_work[self.wiring.gather[name]], t, h, rollback, Y_work)
+
+    @abstractmethod
+    def step(self, t: float, h: float) -> StepReport:
+        """Advance every instance from t to t + h (s) and update Y."""
+
+
+class Jacobi(CouplingScheme):
+    def step(self, t, h):
+        Y_new = self.Y.copy()
+        for name in self.wiring.order:
+            self._run(name, self.Y[self.wiring.gather[name]], t, h, False, Y_new)
+        self.Y = Y_new
+        return StepReport()
+
+
+class GaussSeidel(CouplingScheme):
+    def step(self, t, h):
+        Y_work = self.Y.copy()
+        self.sweep(t, h, Y_work, rollback=False)
+        self.Y = Y_work
+        return StepReport()
+
+
+class Implicit(CouplingScheme):
+    def __init__(self, slaves, wiring, config):
+        super().__init__(slaves, wiring, config)
+        missing = [name for name, s in slaves.items() if not s.can_get_set_state]
+        if missing:
+            raise ScenarioError([f"coupling.algorithm = 'implicit' rolls every FMU back with get/set FMU state, but "
+                                 f"{', '.join(repr(m) for m in missing)} cannot (canGetAndSetFMUstate is false); "
+                                 "use coupling.algorithm = 'gauss-seidel' or 'jacobi' with such FMUs"])
+        self.cut = wiring.backward_sources()
+        self.acceleration = make_acceleration(config.acceleration, config.relaxation, config.iqn_reuse)
+        self._x_history: list[np.ndarray] = []
+
+    def _predict(self) -> np.ndarray:
+        x_now = self.Y[self.cut]
+        if self.config.predictor == "linear" and len(self._x_history) == 2:
+            return 2 * self._x_history[-1] - self._x_history[-2]
+        return x_now.copy()
+
+    def step(self, t, h):
+        cfg = self.config
+        states = {name: s.get_state() for name, s in self.slaves.items()}
+        try:
+            x = self._predict()
+            self.acceleration.begin_step()
+            report = StepReport(iterations=0)
+            for k in range(1, cfg.max_iterations + 1):
+                if k > 1:
+                    for name, s in self.slaves.items():
+                        s.set_state(states[name])
+                Y_work = self.Y.copy()
+                Y_work[self.cut] = x
+                self.sweep(t, h, Y_work, rollback=True)
+                Hx = Y_work[self.cut]
+                r = Hx - x
+                tol = cfg.abs_tol + cfg.rel_tol * np.abs(Hx)
+                ratio = float(np.max(np.abs(r) / tol)) if len(r) else 0.0
+                norm = float(np.linalg.norm(r))
+                report.iterations, report.residual_norm, report.residual_max_ratio = k, norm, ratio
+                report.residual_history.append(norm)
+                report.relaxation = self.acceleration.relaxation
+                if self.on_iteration is not None:
+                    self.on_iteration(t, k, norm, ratio)
+                if ratio <= 1.0:
+                    break
+                if k == cfg.max_iterations:
+                    report.converged = False
+                    if cfg.on_nonconvergence == "error":
+                        raise CouplingError(t, k, ratio * float(np.max(tol)), float(np.max(tol)))
+                    break
+                x = self.acceleration.update(x, Hx)
+            self.acceleration.end_step()
+        finally:
+            for name, s in self.slaves.items():
+                s.free_state(states[name])
+        self.Y = Y_work
+        self._x_history = (self._x_history + [x.copy()])[-2:]
+        return report
+
+
+SCHEMES = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel, "implicit": Implicit}
+
+
+def make_scheme(slaves: dict[str, CoSimSlave], wiring: Wiring, config: CouplingConfig) -> CouplingScheme:
+    """The coupling scheme named in coupling.algorithm."""
+    return SCHEMES[config.algorithm](slaves, wiring, config)

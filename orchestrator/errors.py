@@ -1,0 +1,39 @@
+"""The error hierarchy of the master; every boundary translates its failures into one of these once."""
+from __future__ import annotations
+
+
+class RailcosimError(Exception):
+    """Base of every error the user can act on."""
+
+
+class ScenarioError(RailcosimError):
+    """Problems found before the run: each names the file, the key and what was expected."""
+
+    def __init__(self, problems: list[str]):
+        self.problems = list(problems)
+        super().__init__("\n".join(f"  - {p}" for p in self.problems))
+
+    def __str__(self) -> str:
+        n = len(self.problems)
+        return f"{n} problem{'s' if n != 1 else ''} in the scenario:\n" + super().__str__()
+
+
+class FmuError(RailcosimError):
+    """An FMI call that returned an error status."""
+
+    def __init__(self, instance: str, function: str, status: str, messages: list[str] | None = None):
+        self.instance, self.function, self.status = instance, function, status
+        self.messages = list(messages or [])
+        detail = "".join(f"\n    {m}" for m in self.messages[-5:])
+        super().__init__(f"FMU instance '{instance}': {function} returned {status}{detail}")
+
+
+class CouplingError(RailcosimError):
+    """The coupling iteration did not converge within its iteration limit."""
+
+    def __init__(self, time_s: float, iterations: int, residual: float, tolerance: float):
+        self.time_s, self.iterations, self.residual, self.tolerance = time_s, iterations, residual, tolerance
+        super().__init__(
+            f"coupling did not converge in the step starting at t={time_s:.6f} s: after {iterations} iterations "
+            f"the largest residual/tolerance ratio is {residual / tolerance:.3g}; try a smaller step, another "
+            "acceleration (coupling.acceleration = \"iqn-ils\"), more iterations, or coupling.on_nonconvergence = \"warn\"")

@@ -1,0 +1,190 @@
+"""Execution of a scenario: FMUs loaded and wired, initialised together, stepped, always freed.
+
+``run_scenario`` is the glue between the pieces: slaves (orchestrator.slave), wiring
+(orchestrator.wiring), the coupling scheme (orchestrator.coupling) and observers. Every FMU
+instance is terminated and freed on every path (success, error, Ctrl-C, SIGTERM turned into
+KeyboardInterrupt by the CLI), and observers are closed after that, so the MCAP log is complete up
+to the failure.
+"""
+from __future__ import annotations
+
+import datetime
+import platform
+import re
+import subprocess
+import time
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+from orchestrator.coupling import make_scheme
+from orchestrator.errors import RailcosimError
+from orchestrator.observers import InstanceInfo, Observer, PortInfo, RunInfo, RunSummary
+from orchestrator.scenario import Scenario
+from orchestrator.slave import FmuSlave
+from orchestrator.wiring import Wiring, resolve_wiring
+
+MAX_INIT_PASSES = 10
+_UNIT_IN_DESCRIPTION = re.compile(r"^\[([^\]]*)\]\s*(.*)$")
+
+
+def resolve_fmu_paths(scenario: Scenario) -> dict[str, Path]:
+    """Path of each instance's FMU; built-in FMUs are (re)built here if stale."""
+    from fmus.build import ensure_built
+
+    builtins = sorted({e.builtin for e in scenario.fmus.values() if e.builtin})
+    built = ensure_built(builtins) if builtins else {}
+    return {name: (built[e.builtin][0] if e.builtin else e.path) for name, e in scenario.fmus.items()}
+
+
+def _port(var) -> PortInfo:
+    desc = var.description or ""
+    m = _UNIT_IN_DESCRIPTION.match(desc)
+    unit, text = (m.group(1), m.group(2)) if m else ((getattr(var, "unit", None) or ""), desc)
+    return PortInfo(var.name, text, unit)
+
+
+def _versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for dist in ("railcosim", "fmpy", "pythonfmu", "numpy", "scipy", "foxglove-sdk", "mcap"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[dist] = "not installed"
+    try:
+        repo = Path(__file__).resolve().parent.parent
+        rev = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5)
+        dirty = subprocess.run(["git", "-C", str(repo), "status", "--porcelain"], capture_output=True, text=True, timeout=5)
+        if rev.returncode == 0:
+            out["git_revision"] = rev.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return out
+
+
+def default_log_path(scenario: Scenario) -> Path:
+    """The MCAP file of this run: log.path if it names a .mcap file, else a timestamped file in that folder."""
+    target = scenario.log.path or Path.cwd() / "logs"
+    if target.suffix == ".mcap":
+        return target
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S-%f")
+    return target / f"{scenario.name}_{stamp}.mcap"
+
+
+def _run_info(scenario: Scenario, slaves: dict[str, FmuSlave], t0_ns: int) -> RunInfo:
+    instances = {}
+    for name, s in slaves.items():
+        md = s.model_description
+        instances[name] = InstanceInfo(
+            name=name, path=str(s.path), guid=md.guid, sha256=s.sha256, model_name=md.modelName,
+            generation_tool=md.generationTool or "", can_get_set_state=s.can_get_set_state,
+            model_description_xml=(Path(s._unzip_dir) / "modelDescription.xml").read_bytes(),
+            inputs=[_port(s.variables[n]) for n in s.input_names],
+            outputs=[_port(s.variables[n]) for n in s.output_names])
+    return RunInfo(scenario_name=scenario.name, scenario_file=str(scenario.file or ""), scenario_text=scenario.text,
+                   t0_ns=t0_ns, start_ns=scenario.start_ns, stop_ns=scenario.stop_ns, step_ns=scenario.step_ns,
+                   algorithm=scenario.coupling.algorithm, acceleration=scenario.coupling.acceleration,
+                   instances=instances, versions=_versions())
+
+
+def _initialize(slaves: dict[str, FmuSlave], wiring: Wiring, Y: np.ndarray) -> None:
+    """Solve the initial algebraic loop in initialization mode (Gauss-Seidel passes), then exit it."""
+    for _ in range(MAX_INIT_PASSES):
+        Y_before = Y.copy()
+        for name in wiring.order:
+            slaves[name].set_inputs(Y[wiring.gather[name]])
+            off = wiring.offsets[name]
+            Y[off:off + len(wiring.outputs[name])] = slaves[name].get_outputs()
+        if np.array_equal(Y, Y_before):
+            break
+    for name in wiring.order:
+        slaves[name].exit_initialization()
+    for name in wiring.order:
+        off = wiring.offsets[name]
+        Y[off:off + len(wiring.outputs[name])] = slaves[name].get_outputs()
+
+
+def run_scenario(scenario: Scenario, observers: list[Observer] = ()) -> RunSummary:
+    """Run a validated scenario; raises a RailcosimError subclass on any failure after telling the observers."""
+    wall0 = time.perf_counter()
+    slaves: dict[str, FmuSlave] = {}
+    started: list[Observer] = []
+    t_ns = scenario.start_ns
+
+    def log(level: str, text: str) -> None:
+        for o in started:
+            o.on_log(t_ns, level, text)
+
+    try:
+        paths = resolve_fmu_paths(scenario)
+        for name, entry in scenario.fmus.items():
+            slaves[name] = FmuSlave(name, paths[name], entry.parameters)
+        wiring = resolve_wiring(scenario, {n: s.model_description for n, s in slaves.items()})
+        for name in wiring.order:
+            slaves[name].select_ports(wiring.inputs[name], wiring.outputs[name])
+        scheme = make_scheme({n: slaves[n] for n in wiring.order}, wiring, scenario.coupling)
+        t0_ns = time.time_ns() // 1_000_000 * 1_000_000 if scenario.log.t0 == "wallclock" else 0
+        info = _run_info(scenario, slaves, t0_ns)
+        for o in observers:
+            o.on_start(info)
+            started.append(o)
+        scheme.on_iteration = lambda t, k, norm, ratio: [o.on_iteration(t_ns, k, norm, ratio) for o in started]
+        log("info", f"start: scenario {scenario.name}, {scenario.n_steps} steps of {scenario.step_ns * 1e-9:g} s, "
+                    f"{scenario.coupling.algorithm}/{scenario.coupling.acceleration}")
+        for name in wiring.order:
+            slaves[name].instantiate(scenario.start_ns * 1e-9)
+        _initialize(slaves, wiring, scheme.Y)
+        for name in wiring.order:
+            scheme.inputs[name] = scheme.Y[wiring.gather[name]]
+
+        def values():
+            return {n: (scheme.inputs[n], scheme.outputs_of(n)) for n in wiring.order}
+
+        for o in started:
+            o.on_step(t_ns, values(), None)
+        cut = wiring.backward_sources()
+        peaks_lo, peaks_hi = scheme.Y[cut].copy(), scheme.Y[cut].copy()
+        total_iter = max_iter = nonconverged = 0
+        h = scenario.step_ns * 1e-9
+        for n in range(scenario.n_steps):
+            t_ns = scenario.start_ns + n * scenario.step_ns
+            report = scheme.step(t_ns * 1e-9, h)
+            t_ns = scenario.start_ns + (n + 1) * scenario.step_ns
+            total_iter += report.iterations
+            max_iter = max(max_iter, report.iterations)
+            if not report.converged:
+                nonconverged += 1
+                log("warning", f"coupling not converged at t={t_ns * 1e-9:.6f} s after {report.iterations} "
+                               f"iterations (residual/tolerance {report.residual_max_ratio:.3g}); step accepted")
+            np.minimum(peaks_lo, scheme.Y[cut], out=peaks_lo)
+            np.maximum(peaks_hi, scheme.Y[cut], out=peaks_hi)
+            for o in started:
+                o.on_step(t_ns, values(), report)
+        names = [f"{src}.{wiring.outputs[src][i - wiring.offsets[src]]}" for i in cut
+                 for src in wiring.order if wiring.offsets[src] <= i < wiring.offsets[src] + len(wiring.outputs[src])]
+        summary = RunSummary(
+            wall_seconds=time.perf_counter() - wall0, steps=scenario.n_steps, total_iterations=total_iter,
+            max_iterations=max_iter, seconds_inside_fmus=sum(s.seconds_inside for s in slaves.values()),
+            peak_outputs={f"{k} min": float(lo) for k, lo in zip(names, peaks_lo)}
+            | {f"{k} max": float(hi) for k, hi in zip(names, peaks_hi)},
+            nonconverged_steps=nonconverged)
+        log("info", f"end: {summary.steps} steps, {summary.total_iterations} iterations, "
+                    f"{summary.wall_seconds:.2f} s wall")
+        for o in started:
+            o.on_end(summary)
+        return summary
+    except KeyboardInterrupt:
+        log("error", f"interrupted at t={t_ns * 1e-9:.6f} s")
+        raise
+    except RailcosimError as exc:
+        log("error", f"failed at t={t_ns * 1e-9:.6f} s: {exc}")
+        raise
+    except Exception as exc:
+        log("fatal", f"internal error at t={t_ns * 1e-9:.6f} s: {type(exc).__name__}: {exc}")
+        raise
+    finally:
+        for s in slaves.values():
+            s.close()
+        for o in started:
+            o.close()

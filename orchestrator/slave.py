@@ -1,0 +1,176 @@
+"""FMU slaves: the one place where the master talks to fmpy.
+
+Lifecycle (enforced; a call out of order raises RuntimeError):
+``FmuSlave(...)`` reads and unpacks the FMU -> ``select_ports`` -> ``instantiate(start)``
+(instantiate, parameters, setupExperiment, enterInitializationMode) -> any number of
+``set_inputs``/``get_outputs`` in initialization mode -> ``exit_initialization`` -> repeated
+``do_step`` with ``set_inputs``/``get_outputs``/state calls -> ``close`` (terminate and
+freeInstance; idempotent, safe on every path). Any mock with the same methods serves the
+coupling algorithms.
+"""
+from __future__ import annotations
+
+import hashlib
+import shutil
+import time
+from ctypes import byref
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+from orchestrator.errors import FmuError, ScenarioError
+
+FMI_STATUS = {0: "fmi2OK", 1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal", 5: "fmi2Pending"}
+
+
+class CoSimSlave(Protocol):
+    """What the coupling algorithms need of a slave (FMU or mock)."""
+
+    name: str
+    can_get_set_state: bool
+
+    def set_inputs(self, values: np.ndarray) -> None: ...
+    def get_outputs(self) -> np.ndarray: ...
+    def do_step(self, t: float, h: float, rollback_possible: bool) -> None: ...
+    def get_state(self) -> object: ...
+    def set_state(self, state: object) -> None: ...
+    def free_state(self, state: object) -> None: ...
+
+
+class FmuSlave:
+    """An FMI 2.0 co-simulation FMU driven through fmpy, with timing of the time spent inside it."""
+
+    def __init__(self, name: str, path: Path, parameters: dict | None = None):
+        import fmpy
+
+        self.name = name
+        self.path = Path(path)
+        self.parameters = dict(parameters or {})
+        self.model_description = fmpy.read_model_description(str(self.path), validate=False)
+        md = self.model_description
+        if md.coSimulation is None:
+            raise ScenarioError([f"{self.path}: FMU '{name}' does not support co-simulation"])
+        self.can_get_set_state = bool(md.coSimulation.canGetAndSetFMUstate)
+        self.variables = {v.name: v for v in md.modelVariables}
+        self.sha256 = hashlib.sha256(self.path.read_bytes()).hexdigest()
+        self._unzip_dir = fmpy.extract(str(self.path))
+        self._fmu = None
+        self._phase = "loaded"
+        self.messages: list[str] = []
+        self.seconds_inside = 0.0
+        self._in_vrs = self._out_vrs = None
+        self.input_names: list[str] = []
+        self.output_names: list[str] = []
+
+    # ------------------------------------------------------------ set-up
+    def select_ports(self, inputs: list[str], outputs: list[str]) -> None:
+        """The Real inputs the master sets and the outputs it reads, in this order."""
+        self.input_names, self.output_names = list(inputs), list(outputs)
+        self._in_vrs = [self.variables[n].valueReference for n in inputs]
+        self._out_vrs = [self.variables[n].valueReference for n in outputs]
+
+    def _logger(self, component, instance_name, status, category, message):
+        text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
+        self.messages.append(f"[{FMI_STATUS.get(status, status)}] {text}")
+        del self.messages[:-50]
+
+    def _call(self, function: str, fn, *args, **kwargs):
+        from fmpy.fmi1 import FMICallException
+
+        t0 = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        except FMICallException as exc:
+            raise FmuError(self.name, function, FMI_STATUS.get(exc.status, str(exc.status)), self.messages) from None
+        except Exception as exc:
+            raise FmuError(self.name, function, f"failure ({exc})", self.messages) from None
+        finally:
+            self.seconds_inside += time.perf_counter() - t0
+
+    def instantiate(self, start_time: float) -> None:
+        """Instantiate, apply parameters, set up the experiment and enter initialization mode."""
+        from fmpy.fmi2 import (FMU2Slave, calloc, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, free)
+        from fmpy.logging import addLoggerProxy
+
+        if self._phase != "loaded":
+            raise RuntimeError(f"{self.name}: instantiate called in phase {self._phase}")
+        md = self.model_description
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._logger)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(self._callbacks))
+        self._fmu = FMU2Slave(guid=md.guid, unzipDirectory=self._unzip_dir,
+                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
+        self._call("fmi2Instantiate", self._fmu.instantiate, callbacks=self._callbacks, loggingOn=False)
+        self._phase = "instantiated"
+        self._apply_parameters()
+        self._call("fmi2SetupExperiment", self._fmu.setupExperiment, startTime=start_time)
+        self._call("fmi2EnterInitializationMode", self._fmu.enterInitializationMode)
+        self._phase = "initialization"
+
+    def _apply_parameters(self) -> None:
+        for name, value in self.parameters.items():
+            var = self.variables[name]
+            vr = [var.valueReference]
+            if var.type == "Real":
+                self._call(f"fmi2SetReal({name})", self._fmu.setReal, vr, [float(value)])
+            elif var.type in ("Integer", "Enumeration"):
+                self._call(f"fmi2SetInteger({name})", self._fmu.setInteger, vr, [int(value)])
+            elif var.type == "Boolean":
+                self._call(f"fmi2SetBoolean({name})", self._fmu.setBoolean, vr, [bool(value)])
+            else:
+                self._call(f"fmi2SetString({name})", self._fmu.setString, vr, [str(value)])
+
+    def exit_initialization(self) -> None:
+        self._require("initialization")
+        self._call("fmi2ExitInitializationMode", self._fmu.exitInitializationMode)
+        self._phase = "stepping"
+
+    def _require(self, *phases: str) -> None:
+        if self._phase not in phases:
+            raise RuntimeError(f"{self.name}: call not allowed in phase {self._phase} (needs {' or '.join(phases)})")
+
+    # ------------------------------------------------------------ exchange
+    def set_inputs(self, values: np.ndarray) -> None:
+        self._require("initialization", "stepping")
+        if self._in_vrs:
+            self._call("fmi2SetReal", self._fmu.setReal, self._in_vrs, list(map(float, values)))
+
+    def get_outputs(self) -> np.ndarray:
+        self._require("initialization", "stepping")
+        if not self._out_vrs:
+            return np.zeros(0)
+        return np.array(self._call("fmi2GetReal", self._fmu.getReal, self._out_vrs))
+
+    def do_step(self, t: float, h: float, rollback_possible: bool) -> None:
+        self._require("stepping")
+        self._call("fmi2DoStep", self._fmu.doStep, t, h, noSetFMUStatePriorToCurrentPoint=not rollback_possible)
+
+    def get_state(self):
+        self._require("stepping")
+        return self._call("fmi2GetFMUstate", self._fmu.getFMUState)
+
+    def set_state(self, state) -> None:
+        self._call("fmi2SetFMUstate", self._fmu.setFMUState, state)
+
+    def free_state(self, state) -> None:
+        self._call("fmi2FreeFMUstate", self._fmu.freeFMUState, state)
+
+    # ------------------------------------------------------------ tear-down
+    def close(self) -> None:
+        """Terminate (if initialised) and free the instance, then remove the unpacked files. Idempotent."""
+        fmu, self._fmu = self._fmu, None
+        phase, self._phase = self._phase, "closed"
+        try:
+            if fmu is not None:
+                if phase in ("initialization", "stepping"):
+                    try:
+                        fmu.terminate()
+                    except Exception:
+                        pass  # an instance in error state may refuse to terminate; it is still freed
+                fmu.freeInstance()
+        finally:
+            shutil.rmtree(self._unzip_dir, ignore_errors=True)

@@ -1,0 +1,131 @@
+"""Connections resolved by name against each FMU's modelDescription.xml, checked once before the run.
+
+Patterns: ``instance.wheel[*].z`` pairs with ``instance.wheel[*].Fz`` index by index. Checks:
+instance and variable exist (close names suggested), source is an output, target an input,
+both Real, no input fed twice; parameters exist with a matching type. The master only works with
+the index arrays made here, never with value references.
+"""
+from __future__ import annotations
+
+import difflib
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from orchestrator.errors import ScenarioError
+from orchestrator.scenario import Scenario
+
+
+@dataclass
+class Wiring:
+    """Execution order, ports per instance and the gather indices into the global output vector."""
+
+    order: list[str]
+    inputs: dict[str, list[str]]
+    outputs: dict[str, list[str]]
+    connections: list[tuple[str, str, str, str]]  # (source instance, output, target instance, input)
+    offsets: dict[str, int]  # start of each instance's outputs in the global output vector
+    gather: dict[str, np.ndarray]  # per instance: global output index feeding each input
+
+    @property
+    def n_outputs(self) -> int:
+        return sum(len(v) for v in self.outputs.values())
+
+    def backward_sources(self) -> np.ndarray:
+        """Global output indices read by an instance that runs before (or is) the source: the cut of the loop."""
+        rank = {name: k for k, name in enumerate(self.order)}
+        cut = set()
+        for src, out, dst, _ in self.connections:
+            if rank[src] >= rank[dst]:
+                cut.add(self.offsets[src] + self.outputs[src].index(out))
+        return np.array(sorted(cut), dtype=int)
+
+
+def _expand(pattern: str, names: list[str]) -> dict[str, str]:
+    """Map index -> variable name for a pattern with at most one [*]; '' -> name without wildcard."""
+    if "[*]" not in pattern:
+        return {"": pattern}
+    regex = re.compile(re.escape(pattern).replace(re.escape("[*]"), r"\[(\d+)\]") + "$")
+    return {m.group(1): n for n in names if (m := regex.match(n))}
+
+
+def _problem_unknown(where: str, ref: str, inst: str, var: str, names) -> str:
+    close = difflib.get_close_matches(var, list(names), n=3)
+    hint = f"; close: {', '.join(close)}" if close else ""
+    return f"{where}: {ref}: FMU instance '{inst}' has no variable '{var}'{hint}"
+
+
+def resolve_wiring(scenario: Scenario, model_descriptions: dict) -> Wiring:
+    """Resolve and check all connections and parameters; raises ScenarioError listing every problem."""
+    where = str(scenario.file)
+    problems: list[str] = []
+    variables = {name: {v.name: v for v in md.modelVariables} for name, md in model_descriptions.items()}
+
+    for name, entry in scenario.fmus.items():
+        vars_ = variables[name]
+        for pname, value in entry.parameters.items():
+            var = vars_.get(pname)
+            params = [v for v, sv in vars_.items() if sv.causality == "parameter"]
+            if var is None or var.causality != "parameter":
+                close = difflib.get_close_matches(pname, params, n=3)
+                hint = f"; close: {', '.join(close)}" if close else f"; parameters: {', '.join(sorted(params))}"
+                problems.append(f"{where}: fmus.{name}.parameters.{pname}: FMU '{entry.source}' has no parameter '{pname}'{hint}")
+            elif var.type == "Real" and (isinstance(value, bool) or not isinstance(value, (int, float))):
+                problems.append(f"{where}: fmus.{name}.parameters.{pname} must be a number (Real), got {value!r}")
+            elif var.type == "String" and not isinstance(value, str):
+                problems.append(f"{where}: fmus.{name}.parameters.{pname} must be a string, got {value!r}")
+
+    connections: list[tuple[str, str, str, str]] = []
+    fed: dict[tuple[str, str], str] = {}
+    for k, (src_ref, dst_ref) in enumerate(scenario.connections):
+        src_inst, src_pat = src_ref.split(".", 1)
+        dst_inst, dst_pat = dst_ref.split(".", 1)
+        src_names, dst_names = _expand(src_pat, list(variables[src_inst])), _expand(dst_pat, list(variables[dst_inst]))
+        label = f"connection {src_ref} -> {dst_ref}"
+        if not src_names:
+            problems.append(f"{where}: {label}: no variable of '{src_inst}' matches {src_pat}")
+            continue
+        if not dst_names:
+            problems.append(f"{where}: {label}: no variable of '{dst_inst}' matches {dst_pat}")
+            continue
+        if set(src_names) != set(dst_names):
+            problems.append(f"{where}: {label}: the [*] indices differ ({sorted(src_names)} vs {sorted(dst_names)})")
+            continue
+        for idx in sorted(src_names):
+            s, d = src_names[idx], dst_names[idx]
+            sv, dv = variables[src_inst].get(s), variables[dst_inst].get(d)
+            if sv is None:
+                problems.append(_problem_unknown(where, label, src_inst, s, variables[src_inst]))
+                continue
+            if dv is None:
+                problems.append(_problem_unknown(where, label, dst_inst, d, variables[dst_inst]))
+                continue
+            if sv.causality != "output":
+                problems.append(f"{where}: {label}: source {src_inst}.{s} is an {sv.causality}, not an output")
+            if dv.causality != "input":
+                problems.append(f"{where}: {label}: target {dst_inst}.{d} is an {dv.causality}, not an input")
+            if sv.type != "Real" or dv.type != "Real":
+                problems.append(f"{where}: {label}: {src_inst}.{s} ({sv.type}) -> {dst_inst}.{d} ({dv.type}): only Real connections are supported")
+            if (dst_inst, d) in fed:
+                problems.append(f"{where}: {label}: input {dst_inst}.{d} is already fed by {fed[(dst_inst, d)]}")
+            fed[(dst_inst, d)] = f"{src_inst}.{s}"
+            connections.append((src_inst, s, dst_inst, d))
+
+    order = scenario.coupling.order or list(scenario.fmus)
+    if problems:
+        raise ScenarioError(problems)
+
+    outputs = {name: [v for v, sv in variables[name].items() if sv.causality == "output" and sv.type == "Real"]
+               for name in order}
+    offsets, total = {}, 0
+    for name in order:
+        offsets[name] = total
+        total += len(outputs[name])
+    inputs = {name: [] for name in order}
+    gather = {name: [] for name in order}
+    for src, out, dst, inp in connections:
+        inputs[dst].append(inp)
+        gather[dst].append(offsets[src] + outputs[src].index(out))
+    return Wiring(order=order, inputs=inputs, outputs=outputs, connections=connections, offsets=offsets,
+                  gather={k: np.array(v, dtype=int) for k, v in gather.items()})
