@@ -34,14 +34,25 @@ class FmuSpec:
     summary: str
 
 
-FMU_SPECS: dict[str, FmuSpec] = {s.name: s for s in (
-    FmuSpec("rigid_bogie", "vehicle", REPO_ROOT / "fmus/vehicle/rigid_bogie_fmu.py",
-            "rigid two-axle freight bogie, vertical"),
-    FmuSpec("lumped_periodic", "track", REPO_ROOT / "fmus/track/lumped_periodic_fmu.py",
-            "lumped rail-pad-sleeper-ballast track with support varying over the sleepers"),
-    FmuSpec("hertz", "wheel_rail", REPO_ROOT / "fmus/wheel_rail/wheel_rail_fmu.py",
-            "Hertz normal contact with rail irregularities"),
-)}
+def discover_fmus() -> dict[str, FmuSpec]:
+    """Every adapter fmus/<role>/<name>_fmu.py, read (not imported) for FMU_NAME, FMU_ROLE, FMU_SUMMARY."""
+    specs: dict[str, FmuSpec] = {}
+    for script in sorted((REPO_ROOT / "fmus").glob("*/*_fmu.py")):
+        consts = {}
+        for node in ast.parse(script.read_text(), str(script)).body:
+            if isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(node.targets[0], ast.Name) \
+                    and node.targets[0].id in ("FMU_NAME", "FMU_ROLE", "FMU_SUMMARY") \
+                    and isinstance(node.value, ast.Constant):
+                consts[node.targets[0].id] = node.value.value
+        if "FMU_NAME" in consts:
+            name = consts["FMU_NAME"]
+            if name in specs:
+                raise RuntimeError(f"two FMU adapters declare FMU_NAME = {name!r}: {specs[name].script} and {script}")
+            specs[name] = FmuSpec(name, consts.get("FMU_ROLE", script.parent.name), script, consts.get("FMU_SUMMARY", ""))
+    return specs
+
+
+FMU_SPECS: dict[str, FmuSpec] = discover_fmus()
 
 
 def _module_file(module: str) -> Path | None:

@@ -49,7 +49,7 @@ def lumped_periodic_parameters() -> dict[str, float]:
 class LumpedPeriodicTrack:
     """Four independent rail-pad-sleeper-ballast oscillators, one under each wheel.
 
-    ``state['x']`` has shape (4, 4): per wheel [z_rail, z_sleeper, v_rail, v_sleeper] (m, m/s).
+    ``state['x']`` is flat (16,): per wheel [z_rail, z_sleeper, v_rail, v_sleeper] (m, m/s).
     Inputs per wheel: position x (m) and load F (N, compression positive, pushing the rail down).
     Integration: trapezoidal rule (A-stable, second order) with the position-dependent matrices
     evaluated at both ends of each internal step.
@@ -63,7 +63,7 @@ class LumpedPeriodicTrack:
                 raise ValueError(f"lumped_periodic parameter {key} must be positive, got {params[key]!r}")
         if not 0 <= params["stiffness_variation"] < 1:
             raise ValueError(f"lumped_periodic parameter stiffness_variation must lie in [0, 1), got {params['stiffness_variation']!r}")
-        self.state = {"x": np.zeros((N_WHEELS, 4))}
+        self.state = {"x": np.zeros(N_WHEELS * 4)}
 
     def support_factor(self, x: np.ndarray) -> np.ndarray:
         """s(x): 1 over a sleeper, 1 - alpha at mid-span."""
@@ -98,23 +98,23 @@ class LumpedPeriodicTrack:
         st = np.zeros((N_WHEELS, 4))
         st[:, 1] = F / kb
         st[:, 0] = F / kb + F / kp
-        self.state["x"] = st
+        self.state["x"] = st.ravel()
 
-    def rail(self, x_state: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Rail displacement (m) and velocity (m/s) under each wheel."""
-        st = self.state["x"] if x_state is None else x_state
+    def rail(self, y: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rail displacement (m) and velocity (m/s) under each wheel (the rail masses) for state y."""
+        st = y.reshape(N_WHEELS, 4)
         return st[:, 0].copy(), st[:, 2].copy()
 
-    def derivative(self, x_state: np.ndarray, x: np.ndarray, F: np.ndarray) -> np.ndarray:
+    def derivative(self, t: float, y: np.ndarray, x: np.ndarray, F: np.ndarray) -> np.ndarray:
         """d(state)/dt for wheel positions x (m) and loads F (N)."""
-        d = np.einsum("wij,wj->wi", self._matrices(x), x_state)
+        d = np.einsum("wij,wj->wi", self._matrices(x), y.reshape(N_WHEELS, 4))
         d[:, 2] += F / self.p["rail_mass_kg"]
-        return d
+        return d.ravel()
 
-    def advance(self, h: float, x0: np.ndarray, x1: np.ndarray, F0: np.ndarray, F1: np.ndarray) -> None:
+    def advance(self, t: float, h: float, x0: np.ndarray, x1: np.ndarray, F0: np.ndarray, F1: np.ndarray) -> None:
         """Advance by h (s) with positions and loads linear from (x0, F0) to (x1, F1)."""
         n = max(1, math.ceil(h / self.p["max_internal_step_s"] - 1e-9))
-        st = self.state["x"]
+        st = self.state["x"].reshape(N_WHEELS, 4)
         eye = np.eye(4)
         mr = self.p["rail_mass_kg"]
         for j in range(n):
@@ -126,4 +126,4 @@ class LumpedPeriodicTrack:
             rhs = st + 0.5 * dt * np.einsum("wij,wj->wi", Aa, st)
             rhs[:, 2] += 0.5 * dt * (Fa + Fb) / mr
             st = np.linalg.solve(eye - 0.5 * dt * Ab, rhs[..., None])[..., 0]
-        self.state["x"] = st
+        self.state["x"] = st.ravel()

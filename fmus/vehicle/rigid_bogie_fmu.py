@@ -12,6 +12,19 @@ OUTPUTS = (("x", "[m] position of wheel {i} along the track"),
            ("Fz_static", "[N] static load of wheel {i}, used to initialise the contact"))
 
 
+FMU_NAME = "rigid_bogie"
+FMU_ROLE = "vehicle"
+FMU_SUMMARY = "rigid two-axle freight bogie, vertical"
+
+
+def default_parameters() -> dict:
+    return freight_bogie_rigid_parameters()
+
+
+def make_model(params: dict) -> RigidBogie:
+    return RigidBogie({k: float(v) for k, v in params.items() if k in freight_bogie_rigid_parameters()})
+
+
 class RigidBogieVehicle(RailcosimSlave):
     """Rigid two-axle freight bogie: frame bounce/pitch/roll, wheelset bounce/roll, 4 wheels."""
 
@@ -19,7 +32,7 @@ class RigidBogieVehicle(RailcosimSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        for name, value in freight_bogie_rigid_parameters().items():
+        for name, value in default_parameters().items():
             self.add_parameter(name, value, f"rigid bogie parameter {name}")
         for i in range(1, N_WHEELS + 1):
             self.add_input(f"wheel[{i}].Fz", 115e3, f"[N] normal contact force on wheel {i}, compression positive")
@@ -28,7 +41,7 @@ class RigidBogieVehicle(RailcosimSlave):
                 self.add_output(f"wheel[{i}].{key}", text.format(i=i))
 
     def build_model(self):
-        return RigidBogie({k: float(v) for k, v in self.params.items() if k != "input_interpolation"})
+        return make_model(self.params)
 
     def _outputs(self) -> np.ndarray:
         out = self.model.outputs(self.time, self.model.state["x"])

@@ -1,7 +1,9 @@
-"""Irregularity of one rail from flat FMU/scenario parameters (kind, file, shape values)."""
+"""Wheel-rail contact model from flat FMU/scenario parameters: geometry, damping, irregularity per rail."""
 from __future__ import annotations
 
+from contact_model.hertz import HertzGeometry
 from contact_model.irregularity import Irregularity, cosine_dip, no_irregularity, profile_from_file
+from contact_model.normal_contact import HertzNormalContact
 
 IRREGULARITY_KINDS = ("none", "cosine", "file")
 PLACEMENTS = ("deepest", "shift")
@@ -35,3 +37,22 @@ def irregularity_from_parameters(params: dict, rail: str) -> Irregularity:
             return profile_from_file(params[prefix + "file"], place_deepest_at=position)
         return profile_from_file(params[prefix + "file"], shift=position)
     raise ValueError(f"parameter {prefix}kind must be one of {IRREGULARITY_KINDS}, got {kind!r}")
+
+
+def default_parameters() -> dict[str, float | str]:
+    """Contact geometry (wheel 0.46 m, UIC60 crown 0.30 m; reference sheet section 5), steel, no damping, even rails."""
+    params: dict[str, float | str] = {"wheel_radius_m": 0.46, "rail_crown_radius_m": 0.30, "E_Pa": 210e9, "nu": 0.3,
+                                      "contact_damping_N_s_per_m": 0.0}
+    for rail in ("right", "left"):
+        params |= irregularity_parameters(rail)
+    return params
+
+
+def make_model(params: dict) -> HertzNormalContact:
+    """The Hertz normal contact of four wheels from a full parameter dict."""
+    geometry = HertzGeometry(wheel_radius_x=float(params["wheel_radius_m"]), rail_radius_y=float(params["rail_crown_radius_m"]),
+                             E_wheel=float(params["E_Pa"]), E_rail=float(params["E_Pa"]),
+                             nu_wheel=float(params["nu"]), nu_rail=float(params["nu"]))
+    return HertzNormalContact(geometry, irregularity_from_parameters(params, "right"),
+                              irregularity_from_parameters(params, "left"),
+                              damping=float(params["contact_damping_N_s_per_m"]))

@@ -3,10 +3,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from contact_model.hertz import HertzGeometry
-from contact_model.normal_contact import N_WHEELS, HertzNormalContact
+from contact_model.normal_contact import N_WHEELS
 from fmus.fmu_runtime import RailcosimSlave
-from fmus.wheel_rail.contact_parameters import irregularity_from_parameters, irregularity_parameters
+from fmus.wheel_rail.contact_parameters import default_parameters, make_model
 
 INPUTS = (("wheel", "z", 0.0, "[m] wheel {i} contact point height, positive downward"),
           ("wheel", "vz", 0.0, "[m/s] wheel {i} contact point velocity, positive downward"),
@@ -20,7 +19,11 @@ OUTPUTS = (("Fz", "[N] normal contact force on wheel {i}, compression positive")
            ("b", "[m] contact patch lateral semi-axis, wheel {i}"),
            ("p0", "[Pa] peak contact pressure, wheel {i}"),
            ("irregularity", "[m] rail irregularity depth under wheel {i}, positive downward"))
-GEOMETRY = {"wheel_radius_m": 0.46, "rail_crown_radius_m": 0.30, "E_Pa": 210e9, "nu": 0.3}
+
+
+FMU_NAME = "hertz"
+FMU_ROLE = "wheel_rail"
+FMU_SUMMARY = "Hertz normal contact with rail irregularities"
 
 
 class WheelRailInterface(RailcosimSlave):
@@ -30,12 +33,8 @@ class WheelRailInterface(RailcosimSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        for name, value in GEOMETRY.items():
-            self.add_parameter(name, value, f"contact geometry/material {name}")
-        self.add_parameter("contact_damping_N_s_per_m", 0.0, "[N s/m] viscous damping of the contact spring")
-        for rail in ("right", "left"):
-            for name, value in irregularity_parameters(rail).items():
-                self.add_parameter(name, value, f"rail irregularity parameter {name} (kind: none|cosine|file)")
+        for name, value in default_parameters().items():
+            self.add_parameter(name, value, f"wheel-rail contact parameter {name}")
         for body, key, start, text in INPUTS:
             for i in range(1, N_WHEELS + 1):
                 self.add_input(f"{body}[{i}].{key}", start, text.format(i=i))
@@ -44,13 +43,7 @@ class WheelRailInterface(RailcosimSlave):
                 self.add_output(f"wheel[{i}].{key}", text.format(i=i))
 
     def build_model(self):
-        p = self.params
-        geometry = HertzGeometry(wheel_radius_x=float(p["wheel_radius_m"]), rail_radius_y=float(p["rail_crown_radius_m"]),
-                                 E_wheel=float(p["E_Pa"]), E_rail=float(p["E_Pa"]),
-                                 nu_wheel=float(p["nu"]), nu_rail=float(p["nu"]))
-        return HertzNormalContact(geometry, irregularity_from_parameters(p, "right"),
-                                  irregularity_from_parameters(p, "left"),
-                                  damping=float(p["contact_damping_N_s_per_m"]))
+        return make_model(self.params)
 
     @staticmethod
     def _split(u: np.ndarray) -> list[np.ndarray]:
