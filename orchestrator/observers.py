@@ -51,6 +51,7 @@ class RunInfo:
     acceleration: str
     instances: dict[str, InstanceInfo]
     versions: dict[str, str]
+    connections: list[tuple[str, str, str, str]] = field(default_factory=list)  # (source, output, target, input)
 
 
 @dataclass

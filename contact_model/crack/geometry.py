@@ -168,8 +168,8 @@ def mesh_rail(cfg: CrackConfig) -> tuple[RailMesh, RailMesh]:
                         h, hc, 1.5e-3, 1.5e-3 + 4.0 * (hc - h))
     f_face = _threshold(gmsh, _distance(gmsh, curves=[crack], sampling=4 * int(cfg.crack_length / cfg.tip_size)),
                         cfg.face_size, hc, 0.5e-3, 0.5e-3 + 4.0 * (hc - cfg.face_size))
-    f_tip = _threshold(gmsh, _distance(gmsh, points=[p_tip]), cfg.tip_size, cfg.face_size,
-                       4 * cfg.tip_size, 4 * cfg.tip_size + 4.0 * (cfg.face_size - cfg.tip_size))
+    f_tip = _threshold(gmsh, _distance(gmsh, points=[p_tip]), cfg.tip_size, hc,
+                       4 * cfg.tip_size, 4 * cfg.tip_size + 4.0 * (hc - cfg.tip_size))
     f_far = gmsh.model.mesh.field.add("MathEval")
     gmsh.model.mesh.field.setString(f_far, "F", repr(hc))
     f_min = gmsh.model.mesh.field.add("Min")
