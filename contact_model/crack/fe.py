@@ -54,7 +54,7 @@ def assemble(mesh: TriMesh, E: float, nu: float, clamp_vertices: np.ndarray) -> 
     from skfem import Basis, BilinearForm, ElementTriP2, ElementVector, MeshTri
     from skfem.models.elasticity import lame_parameters, linear_elasticity
 
-    m = MeshTri(mesh.p, mesh.t)
+    m = MeshTri(np.ascontiguousarray(mesh.p, dtype=float), np.ascontiguousarray(mesh.t))
     basis = Basis(m, ElementVector(ElementTriP2()), intorder=4)
     lam, mu = lame_parameters(E, nu)
     K = BilinearForm(linear_elasticity(lam, mu)).assemble(basis).tocsr()

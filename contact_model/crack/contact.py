@@ -1,0 +1,179 @@
+"""Frictional contact in compliance form: wheel–rail surface and crack faces, one load step.
+
+Unknowns (per unit thickness, N/m): surface normal forces p ≥ 0 and tangential forces q (on the rail,
++x) at the candidate nodes, crack-pair normal forces λ ≥ 0 (compression) and tangential forces τ, the
+wheel-centre approach δ (m, downward) and the wheel's rigid tangential shift increment Δρ (m).
+
+With the compliance A (ordering [p, q, λ, τ]) and r = A f:
+  surface gap      h  = g_s − δ + r_p ≥ 0,  p ≥ 0,  p h = 0,  Σp = P (prescribed load)
+  surface slip     Δv = r_q + Δρ − v_prev  (rail relative to wheel, increment from the previous position)
+                   |q| ≤ μ p; |q| < μ p ⇒ Δv = 0 (stick); otherwise q = −μ p Δv/|Δv| (slip);  Σq = 0
+                   (no traction or braking torque on the wheel)
+  crack opening    g  = g_c + r_λ ≥ 0,  λ ≥ 0,  λ g = 0
+  crack sliding    Δw = r_τ − w_prev,  |τ| ≤ μ_s λ, same stick/slip law (τ ≡ 0 when μ_s = 0).
+
+Solved by a primal–dual active-set (semi-smooth Newton) iteration on the complementarity functions
+p = max(0, p − c h), q = proj_[−μ p̃, μ p̃](q − c Δv) with p̃ = p − c h, c = 1/diag(A); each iteration
+solves one dense linear system over the contact/stick unknowns, and the iteration stops when the sets
+repeat (the solution of the last system is then exact to round-off).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+
+class ContactError(RuntimeError):
+    """The active-set iteration did not settle (cycling or a degenerate set)."""
+
+
+@dataclasses.dataclass
+class Problem:
+    """One contact step. Arrays over the candidate surface nodes (ns) and the crack pairs (nc)."""
+
+    A: np.ndarray
+    gap_surface: np.ndarray
+    gap_crack: np.ndarray
+    v_prev: np.ndarray
+    w_prev: np.ndarray
+    load: float
+    mu: float
+    mu_faces: float
+
+    @property
+    def ns(self) -> int:
+        return len(self.gap_surface)
+
+    @property
+    def nc(self) -> int:
+        return len(self.gap_crack)
+
+
+@dataclasses.dataclass
+class Solution:
+    """Forces (N/m), approach δ (m), rigid shift Δρ (m), gaps/slips (m), status and iteration count.
+
+    stick: True where the surface node sticks (in contact), slip: True where it slides;
+    crack_closed: True where the crack pair is in contact.
+    """
+
+    p: np.ndarray
+    q: np.ndarray
+    lam: np.ndarray
+    tau: np.ndarray
+    delta: float
+    drho: float
+    h: np.ndarray
+    dv: np.ndarray
+    opening: np.ndarray
+    dw: np.ndarray
+    stick: np.ndarray
+    slip: np.ndarray
+    crack_closed: np.ndarray
+    crack_stick: np.ndarray
+    iterations: int
+
+
+def _sets(prob: Problem, f: np.ndarray, delta: float, drho: float):
+    ns, nc = prob.ns, prob.nc
+    A = prob.A
+    r = A @ f
+    c = 1.0 / np.diag(A)
+    p, q, lam, tau = f[:ns], f[ns:2 * ns], f[2 * ns:2 * ns + nc], f[2 * ns + nc:]
+    h = prob.gap_surface - delta + r[:ns]
+    dv = r[ns:2 * ns] + drho - prob.v_prev
+    g = prob.gap_crack + r[2 * ns:2 * ns + nc]
+    dw = r[2 * ns + nc:] - prob.w_prev
+    pt = p - c[:ns] * h
+    contact = pt > 0
+    zeta = q - c[ns:2 * ns] * dv
+    stick = contact & (np.abs(zeta) < prob.mu * pt)
+    sgn = np.sign(zeta)
+    lt = lam - c[2 * ns:2 * ns + nc] * g
+    closed = lt > 0
+    zc = tau - c[2 * ns + nc:] * dw
+    cstick = closed & (np.abs(zc) < prob.mu_faces * lt) if prob.mu_faces > 0 else np.zeros(nc, dtype=bool)
+    return contact, stick, sgn, closed, cstick, np.sign(zc), (h, dv, g, dw, zeta, pt)
+
+
+def _solve_sets(prob: Problem, contact, stick, sgn, closed, cstick, csgn):
+    """Solve the linear system of one active-set iteration; returns (f, δ, Δρ)."""
+    ns, nc, A = prob.ns, prob.nc, prob.A
+    iP = np.flatnonzero(contact)
+    iQ = np.flatnonzero(stick)
+    slip = contact & ~stick
+    iL = np.flatnonzero(closed)
+    iT = np.flatnonzero(cstick)
+    cslip = closed & ~cstick
+    # columns: p_contact (with slip forces q = sgn*mu*p folded in), q_stick, lam_closed (+ slip tau), tau_stick
+    wq = np.where(slip, sgn * prob.mu, 0.0)[iP]
+    wt = np.where(cslip, csgn * prob.mu_faces, 0.0)[iL]
+    rows = np.concatenate([iP, ns + iQ, 2 * ns + iL, 2 * ns + nc + iT])
+    cols_p = A[np.ix_(rows, iP)] + A[np.ix_(rows, ns + iP)] * wq
+    cols_q = A[np.ix_(rows, ns + iQ)]
+    cols_l = A[np.ix_(rows, 2 * ns + iL)] + A[np.ix_(rows, 2 * ns + nc + iL)] * wt
+    cols_t = A[np.ix_(rows, 2 * ns + nc + iT)]
+    m = len(rows)
+    M = np.zeros((m + 2, m + 2))
+    M[:m, :m] = np.hstack([cols_p, cols_q, cols_l, cols_t])
+    nP, nQ = len(iP), len(iQ)
+    M[:nP, m] = -1.0  # -delta in the gap rows
+    M[nP:nP + nQ, m + 1] = 1.0  # +drho in the stick rows
+    M[m, :nP] = 1.0  # sum p = P
+    M[m + 1, :nP] = wq  # sum q = 0
+    M[m + 1, nP:nP + nQ] = 1.0
+    rhs = np.concatenate([-prob.gap_surface[iP], prob.v_prev[iQ], -prob.gap_crack[iL], prob.w_prev[iT], [prob.load, 0.0]])
+    # scale unknowns (forces ~ load/ns, displacements ~ A*load) for conditioning
+    fs = prob.load / max(nP, 1)
+    ds = np.abs(A[np.ix_(iP, iP)]).max() * prob.load if nP else 1.0
+    D = np.concatenate([np.full(m, fs), [ds, ds]])
+    y = np.linalg.solve(M * D[None, :], rhs) * D
+    f = np.zeros(2 * ns + 2 * nc)
+    f[iP] = y[:nP]
+    f[ns + iP] = wq * y[:nP]
+    f[ns + iQ] = y[nP:nP + nQ]
+    o = nP + nQ
+    f[2 * ns + iL] = y[o:o + len(iL)]
+    f[2 * ns + nc + iL] = wt * y[o:o + len(iL)]
+    f[2 * ns + nc + iT] = y[o + len(iL):m]
+    return f, y[m], y[m + 1]
+
+
+def solve(prob: Problem, contact: np.ndarray, stick: np.ndarray, closed: np.ndarray,
+          cstick: np.ndarray | None = None, max_iterations: int = 60) -> Solution:
+    """Solve one step starting from the given sets (e.g. those of the previous position).
+
+    Raises ContactError when the sets have not repeated after ``max_iterations`` iterations.
+    """
+    ns, nc = prob.ns, prob.nc
+    contact = contact.copy()
+    stick = stick.copy() & contact
+    closed = closed.copy()
+    cstick = np.zeros(nc, dtype=bool) if cstick is None or prob.mu_faces == 0 else cstick & closed
+    sgn = np.zeros(ns)
+    csgn = np.zeros(nc)
+    seen = set()
+    for it in range(1, max_iterations + 1):
+        if not contact.any():
+            contact[np.argmin(prob.gap_surface)] = True
+        if not stick.any():
+            stick[np.flatnonzero(contact)[np.argmin(np.abs(prob.gap_surface[contact]))]] = True
+        f, delta, drho = _solve_sets(prob, contact, stick, sgn, closed, cstick, csgn)
+        new = _sets(prob, f, delta, drho)
+        key = tuple(np.packbits(s).tobytes() for s in (contact, stick, closed, cstick)) + (np.sign(sgn[contact & ~stick]).tobytes(),)
+        same = (np.array_equal(new[0], contact) and np.array_equal(new[1], stick) and np.array_equal(new[3], closed)
+                and np.array_equal(new[4], cstick)
+                and np.array_equal(new[2][contact & ~stick], sgn[contact & ~stick])
+                and (prob.mu_faces == 0 or np.array_equal(new[5][closed & ~cstick], csgn[closed & ~cstick])))
+        if same:
+            h, dv, g, dw, _zeta, _pt = new[6]
+            return Solution(f[:ns], f[ns:2 * ns], f[2 * ns:2 * ns + nc], f[2 * ns + nc:], float(delta), float(drho),
+                            h, dv, g, dw, stick.copy(), contact & ~stick, closed.copy(), cstick.copy(), it)
+        if key in seen and it > max_iterations // 2:
+            break
+        seen.add(key)
+        contact, stick, sgn, closed, cstick, csgn = new[0], new[1], new[2], new[3], new[4], new[5]
+    raise ContactError(f"active-set iteration did not settle in {max_iterations} iterations "
+                       f"({int(contact.sum())} contact, {int(stick.sum())} stick, {int(closed.sum())} closed pairs)")

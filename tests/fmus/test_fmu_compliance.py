@@ -1,0 +1,102 @@
+"""Every built FMU: fmpy validate clean, runs alone, rollback through FMU state is bit-identical."""
+import gc
+import sys
+import types
+
+import fmpy
+import numpy as np
+import pytest
+from fmpy.fmi2 import FMU2Slave
+from fmpy.validation import validate_fmu
+
+from fmus.build import FMU_SPECS, is_stale, shipped_sources
+
+NAMES = sorted(FMU_SPECS)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_fmpy_validate_reports_no_problems(built_fmus, name):
+    assert validate_fmu(str(built_fmus[name])) == []
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_runs_alone_under_simulate_fmu(built_fmus, name):
+    result = fmpy.simulate_fmu(str(built_fmus[name]), stop_time=0.002, step_size=1e-4)
+    assert len(result) >= 20
+    for field in result.dtype.names:
+        assert np.all(np.isfinite(result[field])), field
+
+
+def _open(path, instance):
+    md = fmpy.read_model_description(str(path))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(str(path)),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance)
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    ins = [v for v in md.modelVariables if v.causality == "input" and v.type == "Real"]
+    outs = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+    return md, fmu, ins, outs
+
+
+def _drive(fmu, ins, outs, t0, n, h=1e-4):
+    """Step n times with inputs varying around their start values; returns the outputs of every step."""
+    rows = []
+    for k in range(n):
+        t = t0 + k * h
+        values = [float(v.start or 0.0) * (1 + 0.01 * np.sin(300 * t + j)) + 1e-6 * np.cos(500 * t + j)
+                  for j, v in enumerate(ins)]
+        fmu.setReal([v.valueReference for v in ins], values)
+        fmu.doStep(t, h, noSetFMUStatePriorToCurrentPoint=False)
+        rows.append(fmu.getReal(outs))
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_rollback_is_bit_identical(built_fmus, name):
+    md, fmu, ins, outs = _open(built_fmus[name], f"rollback_{name}")
+    try:
+        _drive(fmu, ins, outs, 0.0, 20)
+        state = fmu.getFMUState()
+        first = _drive(fmu, ins, outs, 20e-4, 15)
+        fmu.setFMUState(state)
+        second = _drive(fmu, ins, outs, 20e-4, 15)
+        fmu.setFMUState(state)  # a saved state can be restored again
+        third = _drive(fmu, ins, outs, 20e-4, 15)
+        fmu.freeFMUState(state)
+        assert np.array_equal(first, second) and np.array_equal(first, third)
+        assert md.coSimulation.canGetAndSetFMUstate
+    finally:
+        fmu.terminate()
+        fmu.freeInstance()
+
+
+def test_pythonfmu_stolen_module_reference_is_balanced(built_fmus):
+    """pythonfmu 0.7.0 findClass Py_DECREFs the borrowed module dict once per fmi2Instantiate.
+
+    Each instantiation re-executes the adapter module into the same dict, creating new function
+    objects that own references to it. Our base class adds one balancing reference per instance,
+    which cancels the stolen one: the dict's reference count then grows by exactly the number of new
+    owners. (Without the balance it grows by one less each time, until the dict is freed in use.)
+    """
+    path = built_fmus["hertz"]
+    rows = []
+    for k in range(4):
+        _, fmu, _, _ = _open(path, f"refcount_{k}")
+        d = sys.modules["wheel_rail_fmu"].__dict__
+        gc.collect()
+        owners = sum(1 for o in gc.get_objects() if isinstance(o, types.FunctionType) and o.__globals__ is d)
+        rows.append((sys.getrefcount(d), owners))
+        fmu.terminate()
+        fmu.freeInstance()
+    growth = [(b[0] - a[0]) - (b[1] - a[1]) for a, b in zip(rows, rows[1:])]
+    assert growth == [0, 0, 0]
+
+
+def test_built_fmus_are_up_to_date_and_ship_their_imports(built_fmus):
+    for name, spec in FMU_SPECS.items():
+        assert not is_stale(spec)
+        shipped = {p.name for p in shipped_sources(spec.script)}
+        assert "fmu_runtime.py" in shipped
+    assert "hertz.py" in {p.name for p in shipped_sources(FMU_SPECS["hertz"].script)}
