@@ -1,0 +1,142 @@
+"""Discretely supported Timoshenko rail (track model ``discrete_beam``), by modal superposition.
+
+Each rail (right: wheels 1, 3; left: wheels 2, 4; same parameters, independent) is a UIC60
+Timoshenko beam (reference sheet section 2: EI 6.38e6 N m^2, kGA 2.5e8 N, m' 60.2 kg/m,
+rho I 0.2385 kg m) meshed with exact static Timoshenko elements, on rail seats every l_s = 0.6 m:
+pad spring/dashpot to a half-sleeper mass (150 kg), ballast spring/dashpot to ground (reference
+sheet section 3, set T1: pad 300 MN/m, 50 kN s/m; ballast 159 MN/m, 60 kN s/m; 104 MN/m per seat
+in series). Rail loss factor 0.02 (section 2) as stiffness-proportional damping matched at
+1 kHz. Static stiffness over a sleeper with these defaults: 2.03e8 N/m (tests/fmus/track).
+
+Modal superposition (fmus.track.modal_beam_model): the FE model of one rail with its sleepers as
+DOFs gives the undamped modes up to ``cutoff_hz`` (3 kHz), with the truncated modes' residual
+flexibility and the element-internal compliance added quasi-statically under the wheels, so the
+static stiffness under a wheel is exact and mesh-independent. Each step is integrated exactly for
+the generalised forces linear across it (any macro step 1e-5 to 2e-4 s is stable).
+
+Track ends. The rail is finite: ``n_bays`` bays from ``track_start_x_m`` (snapped to the sleeper
+grid x = first_sleeper_x_m + n l_s). Defaults: 60 bays from -9 m to 27 m, the vehicle of the
+default scenario (wheels at 0 and -1.8 m) in the middle of its first 20 m of travel, with at least
+7 m (11 bays) of rail beyond the outermost wheel for 20 m of travel. The static influence of an end
+then decays as exp(-beta d) < 1e-4, and waves radiated from the wheels are absorbed before they
+return by a sponge: rail viscous damping rising quadratically to 2e5 N s/m^2 over the last 3 m at
+each end (the receptance at the track centre changes by < 1 % between 40 and 60 bays and with or
+without the sponge; tests/fmus/track). A window moving with the vehicle was rejected: re-meshing
+under the loads would need a state projection at every shift; a long fixed rail costs only modes.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fmus.track.modal_beam_model import N_WHEELS, BeamMesh, BeamSection, ModalBeamTrack, sponge_profile
+
+__all__ = ["N_WHEELS", "DiscreteBeamTrack", "discrete_beam_parameters", "pinned_pinned_frequency"]
+
+
+def discrete_beam_parameters() -> dict[str, float]:
+    """Default discrete_beam track (units in the keys); sources in the module docstring."""
+    return {
+        "rail_EI_N_m2": 6.38e6,
+        "rail_kGA_N": 2.5e8,
+        "rail_mass_per_m_kg": 60.2,
+        "rail_rotary_inertia_kg_m": 0.2385,
+        "rail_loss_factor": 0.02,
+        "rail_loss_reference_frequency_Hz": 1000.0,
+        "pad_stiffness_N_per_m": 300e6,
+        "pad_damping_N_s_per_m": 50e3,
+        "sleeper_mass_kg": 150.0,
+        "ballast_stiffness_N_per_m": 159e6,
+        "ballast_damping_N_s_per_m": 60e3,
+        "sleeper_spacing_m": 0.6,
+        "first_sleeper_x_m": 0.0,
+        "track_start_x_m": -9.0,
+        "n_bays": 60.0,
+        "elements_per_bay": 4.0,
+        "cutoff_frequency_Hz": 3000.0,
+        "static_correction": 1.0,
+        "end_damping_length_m": 3.0,
+        "end_damping_N_s_per_m2": 2e5,
+    }
+
+
+def pinned_pinned_frequency(EI: float, kGA: float, rhoA: float, rhoI: float, span: float) -> float:
+    """First bending frequency (Hz) of a simply supported Timoshenko beam of length ``span`` (closed form).
+
+    Wavenumber k = pi/span in EI k^4 - rhoA w^2 - (rhoI + EI rhoA/kGA) k^2 w^2 + rhoI rhoA/kGA w^4 = 0,
+    the lower root in w^2.
+    """
+    k = math.pi / span
+    a = rhoI * rhoA / kGA
+    b = -(rhoA + (rhoI + EI * rhoA / kGA) * k * k)
+    c = EI * k**4
+    w2 = (-b - math.sqrt(b * b - 4 * a * c)) / (2 * a) if a > 0 else -c / b
+    return math.sqrt(w2) / (2 * math.pi)
+
+
+class DiscreteBeamTrack(ModalBeamTrack):
+    """Two discretely supported Timoshenko rails reduced to their modes below the cut-off."""
+
+    def __init__(self, params: dict[str, float]):
+        p = {**discrete_beam_parameters(), **params}
+        for key in ("rail_EI_N_m2", "rail_kGA_N", "rail_mass_per_m_kg", "pad_stiffness_N_per_m", "sleeper_mass_kg",
+                    "ballast_stiffness_N_per_m", "sleeper_spacing_m", "n_bays", "elements_per_bay", "cutoff_frequency_Hz"):
+            if not float(p[key]) > 0:
+                raise ValueError(f"discrete_beam parameter {key} must be positive, got {p[key]!r}")
+        for key in ("rail_rotary_inertia_kg_m", "rail_loss_factor", "pad_damping_N_s_per_m", "ballast_damping_N_s_per_m",
+                    "end_damping_length_m", "end_damping_N_s_per_m2"):
+            if not float(p[key]) >= 0:
+                raise ValueError(f"discrete_beam parameter {key} must be non-negative, got {p[key]!r}")
+        self.p = p
+        ls = float(p["sleeper_spacing_m"])
+        n_bays, epb = int(round(p["n_bays"])), int(round(p["elements_per_bay"]))
+        self.first_sleeper_index = int(round((p["track_start_x_m"] - p["first_sleeper_x_m"]) / ls))
+        x_start = p["first_sleeper_x_m"] + self.first_sleeper_index * ls
+        self.section = BeamSection(float(p["rail_EI_N_m2"]), float(p["rail_kGA_N"]), float(p["rail_mass_per_m_kg"]),
+                                   float(p["rail_rotary_inertia_kg_m"]))
+        mesh = BeamMesh(x_start, ls / epb, n_bays * epb, self.section)
+        Kb, Mb = mesh.assemble_beam()
+        n_sl = n_bays + 1
+        nr = mesh.n_dof
+        n = nr + n_sl
+        K, M, C = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
+        K[:nr, :nr], M[:nr, :nr] = Kb, Mb
+        eta, f_ref = float(p["rail_loss_factor"]), float(p["rail_loss_reference_frequency_Hz"])
+        if eta > 0:
+            C[:nr, :nr] += eta / (2 * math.pi * f_ref) * Kb
+        C[:nr, :nr] += mesh.assemble_distributed(
+            sponge_profile(mesh, float(p["end_damping_length_m"]), float(p["end_damping_N_s_per_m2"])))
+        kp, cp = float(p["pad_stiffness_N_per_m"]), float(p["pad_damping_N_s_per_m"])
+        kb, cb = float(p["ballast_stiffness_N_per_m"]), float(p["ballast_damping_N_s_per_m"])
+        ms = float(p["sleeper_mass_kg"])
+        for s in range(n_sl):
+            r, q = 2 * s * epb, nr + s
+            for A, val in ((K, kp), (C, cp)):
+                A[r, r] += val
+                A[q, q] += val
+                A[r, q] -= val
+                A[q, r] -= val
+            K[q, q] += kb
+            C[q, q] += cb
+            M[q, q] += ms
+        self.sleeper_x = x_start + ls * np.arange(n_sl)
+        super().__init__(mesh, K, M, C, float(p["cutoff_frequency_Hz"]), static_correction=p["static_correction"] > 0.5)
+
+    @property
+    def sleeper_spacing(self) -> float:
+        return float(self.p["sleeper_spacing_m"])
+
+    def centre_sleeper_x(self) -> float:
+        """x of the sleeper nearest the middle of the modelled rail (m)."""
+        mid = 0.5 * (self.mesh.x_start + self.mesh.x_end)
+        return float(self.sleeper_x[np.argmin(np.abs(self.sleeper_x - mid))])
+
+    def static_stiffness(self, x: float) -> float:
+        """Static stiffness under one wheel on one rail at x (N/m), exact FE (no modal truncation)."""
+        return 1.0 / self.flexibility(x)
+
+    def pinned_pinned_closed_form(self) -> float:
+        """Pinned-pinned frequency (Hz): simply supported Timoshenko span of length l_s."""
+        s = self.section
+        return pinned_pinned_frequency(s.EI, s.kGA, s.rhoA, s.rhoI, self.sleeper_spacing)

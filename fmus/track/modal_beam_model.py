@@ -1,0 +1,395 @@
+"""Shared engine of the beam track models: FE rail beam, modal reduction, moving loads (FMI-free).
+
+Rail: a uniform mesh of exact (interdependent-interpolation) Timoshenko beam elements, DOFs per node
+[w, theta] (w positive downward, theta the cross-section rotation, ~ dw/dx). kGA = inf gives the
+Euler-Bernoulli limit (cubic Hermite). Element stiffness is the exact static one (Przemieniecki),
+the consistent mass is integrated from the same shape functions with translational (rho A) and
+rotary (rho I) inertia. Supports are added by the caller: discrete pad-sleeper-ballast DOFs or a
+distributed Winkler foundation. Damping: supports' dashpots, a stiffness-proportional rail loss,
+optional graded "sponge" damping near the track ends.
+
+Modal reduction: undamped modes of (K, M) up to a cut-off frequency, mass-normalised; the damping
+matrix is projected (full, non-proportional C_r = Phi^T C Phi). The reduced system
+q'' + C_r q' + Lambda q = Phi(x_w)^T F is linear time-invariant in the modal coordinates; the moving
+loads enter only through the generalised force vector, treated as linear across a step, so each
+step is integrated exactly (Van Loan's first-order-hold exponential, fmus.lti_integrator): stable
+for every retained mode at any step size.
+
+Displacement under a wheel (the contact point), exact for statics on any mesh:
+
+    z = phi(x)^T q  +  sum_j R(x, x_j) F_j  +  g_cc(x) F
+
+* phi(x): mode shapes interpolated with the element's exact static shape functions;
+* R = K^-1 - Phi Lambda^-1 Phi^T: residual flexibility of the truncated modes (static correction);
+* g_cc(x): the element-internal compliance, deflection under a unit load at x of the element
+  clamped at both its nodes (exact Timoshenko, from two sub-elements). This is the "known
+  modelling trap" of the reference sheet: the nodal interpolation alone misses the local shear
+  (and bending) deflection inside the element, a spurious roughness with the element length as
+  wavelength (about 17 um at 115 kN with 0.15 m elements). With it the static flexibility under a
+  wheel is that of the continuous beam, whatever the mesh (tests/fmus/track).
+
+The two correction terms are quasi-static (their dynamics lie far above the cut-off): evaluated with
+the current loads, their rate from the values at the two ends of the step. The rail velocity output
+is the time derivative of the displacement under the moving wheel (material rate plus convective
+v dphi/dx term), the rate the contact law needs for its penetration.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+N_WHEELS = 4
+WHEEL_RAIL = np.array([0, 1, 0, 1])  # wheels 1, 3 on the right rail (0); 2, 4 on the left rail (1)
+_GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(5)
+
+
+@dataclass(frozen=True)
+class BeamSection:
+    """Rail cross-section: EI (N m^2), kGA (N; inf = Euler-Bernoulli), rho A (kg/m), rho I (kg m)."""
+
+    EI: float
+    kGA: float
+    rhoA: float
+    rhoI: float
+
+    def phi(self, L: float) -> float:
+        """Shear parameter 12 EI / (kGA L^2) of an element of length L."""
+        return 0.0 if math.isinf(self.kGA) else 12 * self.EI / (self.kGA * L * L)
+
+
+def element_stiffness(sec: BeamSection, L: float) -> np.ndarray:
+    """Exact static Timoshenko element stiffness, DOFs [w1, th1, w2, th2]."""
+    P = sec.phi(L)
+    c = sec.EI / ((1 + P) * L**3)
+    return c * np.array([[12, 6 * L, -12, 6 * L],
+                         [6 * L, (4 + P) * L * L, -6 * L, (2 - P) * L * L],
+                         [-12, -6 * L, 12, -6 * L],
+                         [6 * L, (2 - P) * L * L, -6 * L, (4 + P) * L * L]])
+
+
+def shape_w(xi, L: float, P: float) -> np.ndarray:
+    """Interdependent Timoshenko shape functions of w at xi in [0, 1] (shape xi.shape + (4,))."""
+    xi = np.asarray(xi, float)
+    f = 1.0 / (1 + P)
+    return f * np.stack([1 - 3 * xi**2 + 2 * xi**3 + P * (1 - xi),
+                         L * (xi - 2 * xi**2 + xi**3 + 0.5 * P * (xi - xi**2)),
+                         3 * xi**2 - 2 * xi**3 + P * xi,
+                         L * (-xi**2 + xi**3 + 0.5 * P * (xi**2 - xi))], axis=-1)
+
+
+def shape_w_dx(xi, L: float, P: float) -> np.ndarray:
+    """d/dx of shape_w (1/m for the w columns, dimensionless for the theta columns)."""
+    xi = np.asarray(xi, float)
+    f = 1.0 / ((1 + P) * L)
+    return f * np.stack([-6 * xi + 6 * xi**2 - P,
+                         L * (1 - 4 * xi + 3 * xi**2 + 0.5 * P * (1 - 2 * xi)),
+                         6 * xi - 6 * xi**2 + P,
+                         L * (-2 * xi + 3 * xi**2 + 0.5 * P * (2 * xi - 1))], axis=-1)
+
+
+def shape_theta(xi, L: float, P: float) -> np.ndarray:
+    """Interdependent Timoshenko shape functions of the rotation theta at xi."""
+    xi = np.asarray(xi, float)
+    f = 1.0 / (1 + P)
+    return f * np.stack([6 / L * (xi**2 - xi),
+                         3 * xi**2 - (4 + P) * xi + 1 + P,
+                         -6 / L * (xi**2 - xi),
+                         3 * xi**2 - (2 - P) * xi], axis=-1)
+
+
+def element_mass(sec: BeamSection, L: float) -> np.ndarray:
+    """Consistent mass of the interdependent element (rho A on w, rho I on theta), 5-point Gauss."""
+    xi = 0.5 * (_GAUSS_X + 1)
+    w = 0.5 * L * _GAUSS_W
+    P = sec.phi(L)
+    Nw, Nt = shape_w(xi, L, P), shape_theta(xi, L, P)
+    return sec.rhoA * np.einsum("g,gi,gj->ij", w, Nw, Nw) + sec.rhoI * np.einsum("g,gi,gj->ij", w, Nt, Nt)
+
+
+def element_foundation(L: float, P: float, k: float) -> np.ndarray:
+    """Consistent matrix of a distributed foundation k (N/m^2 or N s/m^2) acting on w."""
+    xi = 0.5 * (_GAUSS_X + 1)
+    w = 0.5 * L * _GAUSS_W
+    Nw = shape_w(xi, L, P)
+    return k * np.einsum("g,gi,gj->ij", w, Nw, Nw)
+
+
+def clamped_compliance(sec: BeamSection, L: float, a) -> np.ndarray:
+    """Deflection per unit load under a point load at distance a from node 1 of an element of length L
+    clamped at both nodes (exact Timoshenko: the element split at the load into two exact sub-elements,
+    the 2 x 2 stiffness of the load point inverted)."""
+    a = np.atleast_1d(np.asarray(a, float))
+    out = np.zeros_like(a)
+    ok = (a > 1e-9 * L) & (a < L * (1 - 1e-9))
+    if not np.any(ok):
+        return out
+    aa, bb = a[ok], L - a[ok]
+    inf = math.isinf(sec.kGA)
+    Pa = 0.0 if inf else 12 * sec.EI / (sec.kGA * aa * aa)
+    Pb = 0.0 if inf else 12 * sec.EI / (sec.kGA * bb * bb)
+    ca, cb = sec.EI / ((1 + Pa) * aa**3), sec.EI / ((1 + Pb) * bb**3)
+    k11 = 12 * (ca + cb)
+    k12 = -6 * aa * ca + 6 * bb * cb
+    k22 = (4 + Pa) * aa * aa * ca + (4 + Pb) * bb * bb * cb
+    out[ok] = k22 / (k11 * k22 - k12 * k12)
+    return out
+
+
+class BeamMesh:
+    """Uniform rail mesh on [x_start, x_start + n_el * le]; global DOFs 2 j (w) and 2 j + 1 (theta)."""
+
+    def __init__(self, x_start: float, le: float, n_el: int, sec: BeamSection):
+        self.x_start, self.le, self.n_el, self.sec = float(x_start), float(le), int(n_el), sec
+        self.x_end = self.x_start + self.n_el * self.le
+        self.n_nodes = self.n_el + 1
+        self.n_dof = 2 * self.n_nodes
+        self.P = sec.phi(le)
+        self.Ke, self.Me = element_stiffness(sec, le), element_mass(sec, le)
+
+    @property
+    def x_nodes(self) -> np.ndarray:
+        return self.x_start + self.le * np.arange(self.n_nodes)
+
+    def locate(self, x) -> tuple[np.ndarray, np.ndarray]:
+        """Element index and local coordinate xi in [0, 1] of positions x; ValueError off the rail."""
+        x = np.atleast_1d(np.asarray(x, float))
+        s = (x - self.x_start) / self.le
+        if np.any(s < -1e-9) or np.any(s > self.n_el + 1e-9):
+            bad = x[(s < -1e-9) | (s > self.n_el + 1e-9)]
+            raise ValueError(f"wheel position(s) {bad} m outside the modelled rail [{self.x_start:g}, {self.x_end:g}] m: "
+                             "extend the track (parameters track_start_x_m / n_bays or track_length_m)")
+        e = np.clip(np.floor(s).astype(int), 0, self.n_el - 1)
+        return e, s - e
+
+    def dofs(self, e: np.ndarray) -> np.ndarray:
+        """Global DOF indices (len(e), 4) of elements e."""
+        return 2 * np.asarray(e)[:, None] + np.arange(4)[None, :]
+
+    def interpolation(self, x) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(dofs (n,4), N (n,4), dN/dx (n,4)) for the rail displacement at positions x."""
+        e, xi = self.locate(x)
+        return self.dofs(e), shape_w(xi, self.le, self.P), shape_w_dx(xi, self.le, self.P)
+
+    def internal_compliance(self, x) -> np.ndarray:
+        """g_cc at positions x (m/N)."""
+        e, xi = self.locate(x)
+        return clamped_compliance(self.sec, self.le, xi * self.le)
+
+    def assemble_beam(self) -> tuple[np.ndarray, np.ndarray]:
+        """Dense K, M of the free rail (n_dof x n_dof)."""
+        K = np.zeros((self.n_dof, self.n_dof))
+        M = np.zeros_like(K)
+        for e in range(self.n_el):
+            d = slice(2 * e, 2 * e + 4)
+            K[d, d] += self.Ke
+            M[d, d] += self.Me
+        return K, M
+
+    def assemble_distributed(self, values_per_element: np.ndarray) -> np.ndarray:
+        """Dense matrix of a distributed w-foundation with a value per element (N/m^2 or N s/m^2)."""
+        unit = element_foundation(self.le, self.P, 1.0)
+        A = np.zeros((self.n_dof, self.n_dof))
+        for e, v in enumerate(values_per_element):
+            if v:
+                d = slice(2 * e, 2 * e + 4)
+                A[d, d] += v * unit
+        return A
+
+
+def sponge_profile(mesh: BeamMesh, length: float, peak: float) -> np.ndarray:
+    """Rail viscous damping per element (N s/m^2) rising quadratically to ``peak`` over ``length`` at each end."""
+    if length <= 0 or peak <= 0:
+        return np.zeros(mesh.n_el)
+    xm = mesh.x_start + mesh.le * (np.arange(mesh.n_el) + 0.5)
+    d = np.minimum(xm - mesh.x_start, mesh.x_end - xm)
+    return peak * np.clip(1 - d / length, 0, None) ** 2
+
+
+class ModalBeamTrack:
+    """Two identical rails (right: wheels 1, 3; left: wheels 2, 4), each the same FE model, reduced modally.
+
+    Subclasses (or callers) give the FE matrices (K, M, C) of one rail with its supports, the mesh and
+    the modal cut-off. ``state``: 'x' flat (2 rails x 2 n_modes: [q, q']) plus the last loads 'F',
+    positions 'xw', wheel speeds 'v' and the rate of the quasi-static correction 'corr_rate' (so the
+    state is complete for rollback).
+    """
+
+    def __init__(self, mesh: BeamMesh, K: np.ndarray, M: np.ndarray, C: np.ndarray, cutoff_hz: float,
+                 static_correction: bool = True, min_modes: int = 1):
+        from scipy.linalg import cho_factor, cho_solve, eigh
+
+        self.mesh, self.K, self.M, self.C = mesh, K, M, C
+        self.cutoff_hz = float(cutoff_hz)
+        wc2 = (2 * math.pi * self.cutoff_hz) ** 2
+        lam, Phi = eigh(K, M, subset_by_value=(-np.inf, wc2))
+        if len(lam) < min_modes:
+            lam, Phi = eigh(K, M, subset_by_index=(0, min_modes - 1))
+        self.omega2 = lam
+        self.Phi = Phi  # mass-normalised, (n_dof_total, n_modes)
+        self.n_modes = len(lam)
+        self.Cr = Phi.T @ C @ Phi
+        nr = mesh.n_dof
+        self.Phi_rail = Phi[:nr]
+        self.static_correction = bool(static_correction)
+        if self.static_correction:
+            flex = cho_solve(cho_factor(K), np.eye(K.shape[0])[:, :nr])[:nr]
+            self.R = flex - (Phi[:nr] / lam) @ Phi[:nr].T
+        else:
+            self.R = None
+        n = self.n_modes
+        A = np.zeros((2 * n, 2 * n))
+        A[:n, n:] = np.eye(n)
+        A[n:, :n] = -np.diag(lam)
+        A[n:, n:] = -self.Cr
+        B = np.zeros((2 * n, n))
+        B[n:] = np.eye(n)
+        self.A, self.B = A, B
+        self._steps: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._kin_cache: dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self.state = {"x": np.zeros(2 * 2 * n), "F": np.zeros(N_WHEELS), "xw": np.zeros(N_WHEELS),
+                      "v": np.zeros(N_WHEELS), "corr_rate": np.zeros(N_WHEELS)}
+
+    # ----------------------------------------------------------------- modal evaluation
+    def _kinematics(self, x) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(phi (nx, n_modes), dphi/dx, quasi-static flexibility matrix between the positions (nx, nx)).
+
+        A pure function of x, cached for the last few position sets (positions repeat across the
+        coupling iterations of a step, and between a step's end and the next step's start)."""
+        x = np.asarray(x, float)
+        key = x.tobytes()
+        hit = self._kin_cache.get(key)
+        if hit is not None:
+            return hit
+        dofs, N, dN = self.mesh.interpolation(x)
+        P = self.Phi_rail[dofs]  # (nx, 4, n)
+        phi, dphi = np.einsum("wi,win->wn", N, P), np.einsum("wi,win->wn", dN, P)
+        G = np.diag(self.mesh.internal_compliance(x))
+        if self.R is not None:
+            Rb = self.R[dofs[:, None, :, None], dofs[None, :, None, :]]  # (nx, nx, 4, 4)
+            rails = WHEEL_RAIL[np.arange(len(x)) % N_WHEELS]
+            G = G + np.where(rails[:, None] == rails[None, :], np.einsum("ia,ijab,jb->ij", N, Rb, N), 0.0)
+        if len(self._kin_cache) >= 6:
+            self._kin_cache.pop(next(iter(self._kin_cache)))
+        self._kin_cache[key] = (phi, dphi, G)
+        return phi, dphi, G
+
+    def mode_values(self, x) -> tuple[np.ndarray, np.ndarray]:
+        """Mode shapes (len(x), n_modes) and their x-derivatives at rail positions x."""
+        phi, dphi, _ = self._kinematics(x)
+        return phi, dphi
+
+    def generalized_forces(self, x: np.ndarray, F: np.ndarray) -> np.ndarray:
+        """Modal forces (2 rails, n_modes) of loads F at wheel positions x (wheel i on rail WHEEL_RAIL[i])."""
+        phi, _, _ = self._kinematics(x)
+        pf = phi * np.asarray(F, float)[:, None]
+        return np.stack([pf[0::2].sum(axis=0), pf[1::2].sum(axis=0)])
+
+    def correction(self, x: np.ndarray, F: np.ndarray) -> np.ndarray:
+        """Quasi-static part of the displacement under each wheel (m): residual flexibility of the truncated
+        modes between the wheels of a rail plus the element-internal compliance under each wheel
+        (wheels on one rail are assumed in different elements: elements shorter than the wheelbase)."""
+        _, _, G = self._kinematics(x)
+        return G @ np.asarray(F, float)
+
+    def flexibility(self, x: float) -> float:
+        """Exact static point flexibility (m/N) of one rail at x from the full FE (no modal truncation)."""
+        from scipy.linalg import solve
+
+        dofs, N, _ = self.mesh.interpolation([x])
+        f = np.zeros(self.K.shape[0])
+        f[dofs[0]] = N[0]
+        u = solve(self.K, f, assume_a="pos")
+        return float(f @ u + self.mesh.internal_compliance([x])[0])
+
+    # ----------------------------------------------------------------- TrackModel protocol
+    def _split(self, y: np.ndarray) -> np.ndarray:
+        return np.asarray(y).reshape(2, 2 * self.n_modes)
+
+    def initialize(self, x: np.ndarray, F: np.ndarray) -> None:
+        """Static equilibrium under loads F (N) at wheel positions x (m), track at rest."""
+        x, F = np.asarray(x, float), np.asarray(F, float)
+        q = self.generalized_forces(x, F) / self.omega2
+        Y = np.zeros((2, 2 * self.n_modes))
+        Y[:, :self.n_modes] = q
+        self.state = {"x": Y.ravel(), "F": F.copy(), "xw": x.copy(), "v": np.zeros(N_WHEELS),
+                      "corr_rate": np.zeros(N_WHEELS)}
+
+    def derivative(self, t: float, y: np.ndarray, x: np.ndarray, F: np.ndarray) -> np.ndarray:
+        """d state['x']/dt for wheel positions x and loads F (the modal part; see rail for the rest)."""
+        Y = self._split(y)
+        dY = Y @ self.A.T
+        dY[:, self.n_modes:] += self.generalized_forces(x, F)
+        return dY.ravel()
+
+    def rail(self, y: np.ndarray, x: np.ndarray, F: np.ndarray | None = None,
+             v: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Rail displacement (m) and its rate (m/s) under each wheel for modal state y at positions x.
+
+        The quasi-static correction uses loads F (default: the last loads given to initialize/advance,
+        state['F']) and the wheel speeds v (default state['v']) for the convective term.
+        """
+        x = np.asarray(x, float)
+        F = self.state["F"] if F is None else np.asarray(F, float)
+        v = self.state["v"] if v is None else np.asarray(v, float)
+        Y = self._split(y)
+        n = self.n_modes
+        phi, dphi, G = self._kinematics(x)
+        q, qd = Y[WHEEL_RAIL, :n], Y[WHEEL_RAIL, n:]
+        z = np.einsum("wn,wn->w", phi, q) + G @ F
+        vz = np.einsum("wn,wn->w", phi, qd) + v * np.einsum("wn,wn->w", dphi, q) + self.state["corr_rate"]
+        return z, vz
+
+    def step_matrices(self, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(Phi^T, (G0 - G1)^T, G1^T) of the exact first-order-hold step h (cached per h)."""
+        if h not in self._steps:
+            from fmus.lti_integrator import FirstOrderHoldIntegrator
+
+            Ph, G0, G1 = FirstOrderHoldIntegrator(self.A, self.B).matrices(h)
+            self._steps[h] = (np.ascontiguousarray(Ph.T), np.ascontiguousarray((G0 - G1).T), np.ascontiguousarray(G1.T))
+        return self._steps[h]
+
+    def advance(self, t: float, h: float, x0: np.ndarray, x1: np.ndarray, F0: np.ndarray, F1: np.ndarray) -> None:
+        """Advance by h (s) with positions and loads linear from (x0, F0) to (x1, F1): generalised forces
+        linear across the step, integrated exactly."""
+        x0, x1, F0, F1 = (np.asarray(a, float) for a in (x0, x1, F0, F1))
+        PhT, GdT, G1T = self.step_matrices(float(h))
+        Y = self._split(self.state["x"])
+        q0, q1 = self.generalized_forces(x0, F0), self.generalized_forces(x1, F1)
+        Y = Y @ PhT + q0 @ GdT + q1 @ G1T
+        self.state = {"x": Y.ravel(), "F": F1.copy(), "xw": x1.copy(), "v": (x1 - x0) / h,
+                      "corr_rate": (self.correction(x1, F1) - self.correction(x0, F0)) / h}
+
+    # ----------------------------------------------------------------- frequency domain
+    def receptance(self, x: float, freqs: np.ndarray, method: str = "full") -> np.ndarray:
+        """Direct point receptance (m/N, complex) of one rail at x, frozen load position.
+
+        method 'full': the FE equations (K + i w C - w^2 M) u = N(x) solved per frequency, plus g_cc;
+        'modal': the retained modes with the projected damping plus the residual flexibility and g_cc
+        (converges to 'full' as the cut-off rises).
+        """
+        from scipy.linalg import solve
+
+        freqs = np.atleast_1d(np.asarray(freqs, float))
+        dofs, N, _ = self.mesh.interpolation([x])
+        gcc = self.mesh.internal_compliance([x])[0]
+        H = np.zeros(len(freqs), complex)
+        if method == "full":
+            f = np.zeros(self.K.shape[0])
+            f[dofs[0]] = N[0]
+            for k, fr in enumerate(freqs):
+                w = 2 * math.pi * fr
+                u = solve(self.K + 1j * w * self.C - w * w * self.M, f)
+                H[k] = f @ u + gcc
+        elif method == "modal":
+            phi, _ = self.mode_values([x])
+            phi = phi[0]
+            res = gcc + (N[0] @ self.R[np.ix_(dofs[0], dofs[0])] @ N[0] if self.R is not None else 0.0)
+            for k, fr in enumerate(freqs):
+                w = 2 * math.pi * fr
+                D = np.diag(self.omega2 - w * w) + 1j * w * self.Cr
+                H[k] = phi @ solve(D, phi) + res
+        else:
+            raise ValueError(f"receptance method must be 'full' or 'modal', got {method!r}")
+        return H
