@@ -1,0 +1,485 @@
+"""Discrete-continuous freight bogie (source paper, Part II): flexible rotating wheelsets, rigid frame (FMI-free).
+
+Model
+-----
+* Two wheelsets, each a rotating stepped-shaft Euler-Bernoulli (optionally Rayleigh) beam bending in
+  the vertical and lateral planes and twisting, axially rigid, with Kelvin-Voigt material damping in
+  the spinning material, discretised by finite elements (:mod:`fmus.vehicle.wheelset_beam`). Each
+  wheel is a rigid ring (rim + outer web) on a massless membrane (rotational springs about the
+  diameters, axial spring) with the hub part lumped on the axle.
+* Axle boxes (translational masses at the journal nodes) on primary springs/dampers in x, y and z
+  to a 6-DOF rigid bogie frame; secondary springs/dampers in x, y, z per side from the frame to a
+  car body of infinite inertia (fixed).
+* Running at constant speed V: the wheelsets spin at omega_s = -V/R about +y (rolling forward),
+  so gyroscopic and circulatory terms are constant and the system is linear time-invariant.
+* Equilibrium formulation (as rigid_bogie): coordinates are deviations from the static
+  equilibrium under gravity (230 kN per axle), the car-body load on the secondary springs and the
+  static wheel loads F_static = static_wheel_load_N on every wheel; the equations are
+  M q'' + (C + omega_s G1 + tau KV) q' + (K + tau omega_s KR) q = B_f (u - u_static).
+* Reduction: undamped non-rotating modes of the whole bogie up to ``mode_cutoff_Hz`` plus static
+  correction vectors (residual flexibility of the discarded modes for all 16 contact loads), so the
+  static response to contact forces is that of the full FE model. State x = [eta, eta'] (modal
+  coordinates, mass-normalised); integrated exactly per step by FirstOrderHoldIntegrator.
+
+Frames and signs (track frame)
+------------------------------
+x along travel, y lateral to the right, z downward (right-handed). Wheels i = 1..4:
+1 = wheelset 1 right, 2 = wheelset 1 left, 3 = wheelset 2 right, 4 = wheelset 2 left; wheelset 1
+leads (x = +wheelbase/2 from the bogie centre). Rotations are rotation vectors about +x, +y, +z.
+
+Inputs (forces BY THE RAIL ON THE WHEEL at the contact point, as contact_model.creep_result):
+* ``Fz`` (N) normal force, compression positive: it pushes the wheel up (-z).
+* ``Fx`` (N) tangential force along +x, ``Fy`` (N) along +y (to the right).
+* ``Mz`` (N m) spin moment about +z (downward normal) on the wheel.
+
+Outputs per wheel:
+* ``x`` (m) position of the wheel along the track (nominal, x0 + offset + V t).
+* ``z`` (m), ``vz`` (m/s) vertical displacement/velocity of the contact point from static
+  equilibrium, positive downward: hub-node displacement + ring tilt theta_x times the lateral offset
+  e of the contact from the ring centre.
+* ``Fz_static`` (N) static wheel load.
+* ``vx_slip`` (m/s) longitudinal velocity of the wheel material at the contact point relative to
+  the (fixed) rail: vx_slip = ux' + R phi' - e theta_z' (the nominal V - Omega R = 0 cancels);
+  longitudinal creepage xi = vx_slip / V (positive = braking-type slip).
+* ``vy`` (m/s) lateral velocity of the wheel material at the contact point relative to the rail:
+  vy = y_ring' - R theta_x' - V theta_z (the last term is the yaw of the rolling ring);
+  lateral creepage eta = vy / V.
+* ``omega_z`` (rad/s) spin of the wheel about +z (downward contact normal):
+  omega_z = theta_z' + omega_s theta_x = theta_z' - (V/R) theta_x; spin creepage phi = omega_z / V (1/m).
+* ``V`` (m/s) running speed.
+
+Parameter sets
+--------------
+``parameter_set`` selects "default", "manchester" or "worn_wheels" (see PARAMETER_SETS); a numeric
+parameter whose value differs from the "default" set's value overrides the chosen set (so an
+explicit value equal to the default set's value cannot override another set: documented limitation).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fmus.lti_integrator import FirstOrderHoldIntegrator
+from fmus.vehicle.wheelset_beam import (
+    DOFS_PER_NODE, UX, UZ, Material, Ring, ShaftSegment, WheelsetFE, assemble_wheelset, mesh_nodes,
+)
+
+GRAVITY_M_PER_S2 = 9.81
+N_WHEELS = 4
+N_LOADS = 16  # Fz, Fx, Fy, Mz for the four wheels
+FRAME_DOFS = ("x", "y", "z", "roll", "pitch", "yaw")
+
+
+def _default_set() -> dict[str, float]:
+    """Default freight bogie (units in the keys). Sources: [paper] the seed paper, [sheet §n] the reference
+    sheet /work/shared/reference/vehicle_track_data.md, [MB1] Manchester benchmark vehicle 1 as quoted in the
+    sheet, [calc] derived (docs/vehicle_models.md), [estimate] engineering choice inside the sheet's range."""
+    return {
+        "wheelbase_m": 1.80,  # [paper] section 3
+        "static_wheel_load_N": 115e3,  # [paper] 230 kN per axle
+        "speed_m_per_s": 60 / 3.6,  # [paper] Fig. 7a, 60 km/h
+        "leading_wheelset_x0_m": 0.0,  # position of wheelset 1 along the track at t = 0
+        "wheel_radius_m": 0.46,  # [sheet §4, §5] 920 mm new wheel
+        "contact_half_gauge_m": 0.75,  # standard gauge, contact points ~1.5 m apart (as rigid_bogie)
+        # axle: stepped shaft [sheet §4] 0.16-0.18 m body, ~2.2 m long; seat/journal sizes [estimate]
+        "axle_length_m": 2.2,
+        "axle_body_diameter_m": 0.17,
+        "wheel_seat_diameter_m": 0.20,
+        "wheel_seat_length_m": 0.18,
+        "axle_transition_diameter_m": 0.165,
+        "axle_transition_length_m": 0.08,
+        "journal_diameter_m": 0.13,
+        "journal_length_m": 0.20,  # journal centres (axle boxes) at +-(L/2 - journal/2) = +-1.0 m
+        "young_modulus_Pa": 2.1e11,  # [paper] E = 210 GPa
+        "poisson_ratio": 0.3,  # [paper]
+        "density_kg_per_m3": 7850.0,  # steel [lit]
+        "material_retardation_time_s": 3.2e-5,  # [calc] Kelvin-Voigt tau = 2 zeta / omega: zeta 1 % at 100 Hz
+        # wheel [calc] geometry of a 920 mm freight wheel, total 360 kg [sheet §4]
+        "rim_inner_radius_m": 0.39,
+        "rim_width_m": 0.135,
+        "web_thickness_m": 0.035,
+        "hub_outer_radius_m": 0.14,
+        "hub_length_m": 0.19,
+        "membrane_rotational_stiffness_N_m_per_rad": 1.7e7,  # [calc] tuned: first 1-ND wheelset mode 80-100 Hz [paper]
+        "membrane_axial_stiffness_N_per_m": 9.0e8,  # [calc] tuned: 0-ND mode 230-350 Hz [paper]
+        "axlebox_mass_kg": 60.0,  # [estimate] unsprung mass per wheel then ~0.65 t [sheet §4: 0.55-0.75 t]
+        # frame [sheet §4] 1.5-2.0 t, pitch 1.5-2.5e3 kg m^2; roll/yaw [estimate] as rigid_bogie
+        "frame_mass_kg": 1800.0,
+        "frame_roll_inertia_kg_m2": 1600.0,
+        "frame_pitch_inertia_kg_m2": 2000.0,
+        "frame_yaw_inertia_kg_m2": 3400.0,  # [calc] ~ roll + pitch (flat frame, perpendicular-axis theorem)
+        "frame_cg_height_above_axle_m": 0.15,  # [estimate]
+        # primary suspension per axle box
+        "primary_vertical_stiffness_N_per_m": 1.4e6,  # [sheet §4] 1.2-1.6 MN/m laden
+        "primary_vertical_damping_N_s_per_m": 4e3,  # [MB1] 4e3 N s/m
+        "primary_longitudinal_stiffness_N_per_m": 3.1e7,  # [estimate] order of MB1's longitudinal value (not in the sheet)
+        "primary_longitudinal_damping_N_s_per_m": 4e3,  # [estimate]
+        "primary_lateral_stiffness_N_per_m": 3.7e6,  # [estimate] order of MB1's lateral value (not in the sheet)
+        "primary_lateral_damping_N_s_per_m": 4e3,  # [estimate]
+        # secondary suspension per side
+        "secondary_half_spacing_m": 1.0,  # as rigid_bogie
+        "secondary_height_above_frame_cg_m": 0.2,  # [estimate]
+        "secondary_vertical_stiffness_N_per_m": 4.3e5,  # [MB1]
+        "secondary_vertical_damping_N_s_per_m": 2e4,  # [MB1]
+        "secondary_lateral_stiffness_N_per_m": 1.6e5,  # [estimate] order of MB1 (not in the sheet)
+        "secondary_lateral_damping_N_s_per_m": 2e4,  # [estimate]
+        "secondary_longitudinal_stiffness_N_per_m": 1.6e5,  # [estimate]
+        "secondary_longitudinal_damping_N_s_per_m": 2e4,  # [estimate]
+        # numerics
+        "mode_cutoff_Hz": 2000.0,  # retained modes; static correction adds the rest statically
+        "axle_max_element_length_m": 0.05,  # FE mesh of the axle (converged to <0.01 % below 1 kHz)
+        "static_correction": 1.0,  # 1 = add residual-flexibility vectors for the contact loads
+        "rotary_inertia": 1.0,  # 1 = Rayleigh beam (cross-section rotary inertia), 0 = pure Euler-Bernoulli
+        "rotating_damping": 1.0,  # 1 = circulatory terms of Kelvin-Voigt damping in the spinning wheelsets
+    }
+
+
+PARAMETER_SETS = {
+    "default": {},
+    # Manchester benchmark vehicle 1 values quoted in the reference sheet §4 (frame, primary, secondary).
+    # Its 1813 kg wheelset is not reproduced: the FE wheelset keeps its geometry.
+    "manchester": {
+        "frame_mass_kg": 2615.0, "frame_pitch_inertia_kg_m2": 1476.0,
+        "primary_vertical_stiffness_N_per_m": 1.2e6, "primary_vertical_damping_N_s_per_m": 4e3,
+        "secondary_vertical_stiffness_N_per_m": 4.3e5, "secondary_vertical_damping_N_s_per_m": 2e4,
+    },
+    # Wheels at the wear limit: 840 mm [sheet §4: ~840-860 mm]; R = 0.42 m also matches the paper's
+    # "ca. 900 MPa" Part I pressure [sheet §1].
+    "worn_wheels": {"wheel_radius_m": 0.42},
+}
+
+
+def parameter_set(name: str) -> dict[str, float]:
+    """Numeric parameters of a named set (the default set with the named set's values)."""
+    if name not in PARAMETER_SETS:
+        raise ValueError(f"parameter_set {name!r} is not one of {', '.join(PARAMETER_SETS)}")
+    return _default_set() | PARAMETER_SETS[name]
+
+
+def flexible_bogie_parameters() -> dict:
+    """FMU parameters with defaults: ``parameter_set`` plus every numeric parameter of the default set."""
+    return {"parameter_set": "default"} | _default_set()
+
+
+def resolve_parameters(params: dict) -> dict[str, float]:
+    """The numeric parameters: the chosen set, overridden by values that differ from the default set."""
+    name = str(params.get("parameter_set", "default"))
+    base = parameter_set(name)
+    default = _default_set()
+    for key, value in params.items():
+        if key in default and float(value) != default[key]:
+            base[key] = float(value)
+    return base
+
+
+# --------------------------------------------------------------------------- geometry and inertia
+def _annulus(rho: float, r_in: float, r_out: float, width: float) -> tuple[float, float, float]:
+    """(mass, polar, diametral inertia about its own centre) of a thick annulus."""
+    m = rho * np.pi * (r_out ** 2 - r_in ** 2) * width
+    Ip = 0.5 * m * (r_out ** 2 + r_in ** 2)
+    return m, Ip, 0.5 * Ip + m * width ** 2 / 12
+
+
+def wheel_inertias(p: dict[str, float]) -> dict[str, float]:
+    """[calc] ring (rim + outer half of the web) and hub part (hub + inner half of the web) of one wheel."""
+    rho = p["density_kg_per_m3"]
+    r_bore = 0.5 * p["wheel_seat_diameter_m"]
+    r_split = 0.5 * (p["hub_outer_radius_m"] + p["rim_inner_radius_m"])
+    rim = _annulus(rho, p["rim_inner_radius_m"], p["wheel_radius_m"], p["rim_width_m"])
+    web_out = _annulus(rho, r_split, p["rim_inner_radius_m"], p["web_thickness_m"])
+    web_in = _annulus(rho, p["hub_outer_radius_m"], r_split, p["web_thickness_m"])
+    hub = _annulus(rho, r_bore, p["hub_outer_radius_m"], p["hub_length_m"])
+    ring = [a + b for a, b in zip(rim, web_out)]
+    hubp = [a + b for a, b in zip(hub, web_in)]
+    return {"ring_mass": ring[0], "ring_I_polar": ring[1], "ring_I_diametral": ring[2],
+            "hub_mass": hubp[0], "hub_I_polar": hubp[1], "hub_I_diametral": hubp[2],
+            "wheel_mass": ring[0] + hubp[0]}
+
+
+@dataclass(frozen=True)
+class AxleLayout:
+    segments: list
+    hub_y: float  # hub (wheel seat) centre, +y side
+    journal_y: float  # journal (axle box) centre, +y side
+
+
+def axle_layout(p: dict[str, float]) -> AxleLayout:
+    h = 0.5 * p["axle_length_m"]
+    j0 = h - p["journal_length_m"]
+    s1 = j0 - p["axle_transition_length_m"]
+    s0 = s1 - p["wheel_seat_length_m"]
+    if s0 <= 0:
+        raise ValueError("axle dimensions leave no axle body between the wheel seats")
+    half = [(0.0, s0, p["axle_body_diameter_m"]), (s0, s1, p["wheel_seat_diameter_m"]),
+            (s1, j0, p["axle_transition_diameter_m"]), (j0, h, p["journal_diameter_m"])]
+    segs = [ShaftSegment(-b, -a, d) for a, b, d in reversed(half)] + [ShaftSegment(a, b, d) for a, b, d in half]
+    return AxleLayout(segs, 0.5 * (s0 + s1), 0.5 * (j0 + h))
+
+
+def wheelset_fe(p: dict[str, float], with_axleboxes: bool = True) -> WheelsetFE:
+    """The free wheelset FE (rings 0 = right (+y), 1 = left (-y)); axle boxes as lumped masses if asked."""
+    lay = axle_layout(p)
+    wi = wheel_inertias(p)
+    nodes = mesh_nodes(lay.segments, p["axle_max_element_length_m"], (0.0, lay.hub_y, -lay.hub_y, lay.journal_y, -lay.journal_y))
+    rings = [Ring(y_hub=s * lay.hub_y, mass=wi["ring_mass"], I_diametral=wi["ring_I_diametral"], I_polar=wi["ring_I_polar"],
+                  k_theta=p["membrane_rotational_stiffness_N_m_per_rad"], k_axial=p["membrane_axial_stiffness_N_per_m"],
+                  hub_mass=wi["hub_mass"], hub_I_diametral=wi["hub_I_diametral"], hub_I_polar=wi["hub_I_polar"])
+             for s in (1.0, -1.0)]
+    material = Material(p["young_modulus_Pa"], p["poisson_ratio"], p["density_kg_per_m3"])
+    extra = None
+    if with_axleboxes:
+        jj = [int(np.argmin(np.abs(nodes - s * lay.journal_y))) for s in (1.0, -1.0)]
+        extra = {j: p["axlebox_mass_kg"] for j in jj}
+    return assemble_wheelset(nodes, lay.segments, material, rings, rotary_inertia=bool(p["rotary_inertia"]),
+                             extra_masses=extra)
+
+
+# --------------------------------------------------------------------------- bogie assembly
+@dataclass
+class BogieFE:
+    """Full (unreduced) bogie matrices at running speed and the contact/suspension maps."""
+
+    M: np.ndarray
+    K: np.ndarray  # symmetric elastic + suspension stiffness
+    C: np.ndarray  # symmetric damping: suspension dampers + Kelvin-Voigt tau*KV
+    G: np.ndarray  # gyroscopic (skew) at omega_s
+    KC: np.ndarray  # circulatory (skew) at omega_s
+    loads: np.ndarray  # n x 16 generalised forces per unit input [Fz1..4, Fx1..4, Fy1..4, Mz1..4]
+    rows: dict[str, np.ndarray]  # 'x','y','z','theta_x','theta_z': 4 x n contact maps
+    wheelsets: list[WheelsetFE]
+    offsets: list[int]  # first DOF of each wheelset
+    frame: int  # first frame DOF
+    labels: list[str]
+    omega_s: float
+    gravity_load: np.ndarray  # absolute static load vector: gravity + car body load on the secondary springs
+    journal_nodes: list[int]
+    K_secondary: np.ndarray  # the secondary springs' share of K (frame to the fixed car body)
+
+    @property
+    def n(self) -> int:
+        return self.M.shape[0]
+
+
+def _frame_point_rows(n: int, f0: int, r: np.ndarray) -> np.ndarray:
+    """3 x n: displacement (x, y, z) of a frame point at r (from the frame CG): u + theta x r."""
+    R = np.zeros((3, n))
+    R[:, f0:f0 + 3] = np.eye(3)
+    rx, ry, rz = r
+    # theta x r = (ty rz - tz ry, tz rx - tx rz, tx ry - ty rx)
+    R[0, f0 + 4], R[0, f0 + 5] = rz, -ry
+    R[1, f0 + 5], R[1, f0 + 3] = rx, -rz
+    R[2, f0 + 3], R[2, f0 + 4] = ry, -rx
+    return R
+
+
+def car_body_load_per_side(p: dict[str, float], bogie_mass: float) -> float:
+    load = 0.5 * (N_WHEELS * p["static_wheel_load_N"] - GRAVITY_M_PER_S2 * bogie_mass)
+    if load <= 0:
+        raise ValueError("static_wheel_load_N is smaller than the bogie's own weight per wheel: the car body would pull the bogie up")
+    return load
+
+
+def build_bogie_fe(p: dict[str, float], speed: float | None = None) -> BogieFE:
+    """Assemble the whole bogie (wheelsets 0 leading, 1 trailing; frame last) at running speed ``speed``."""
+    V = p["speed_m_per_s"] if speed is None else speed
+    R = p["wheel_radius_m"]
+    omega_s = -V / R
+    tau = p["material_retardation_time_s"]
+    ws = [wheelset_fe(p), wheelset_fe(p)]
+    nw = ws[0].n
+    offsets = [0, nw]
+    f0 = 2 * nw
+    n = f0 + 6
+    M, K, C, G, KC = (np.zeros((n, n)) for _ in range(5))
+    lay = axle_layout(p)
+    a = 0.5 * p["wheelbase_m"]
+    for k, fe in enumerate(ws):
+        s = slice(offsets[k], offsets[k] + nw)
+        M[s, s] += fe.M
+        K[s, s] += fe.K
+        C[s, s] += tau * fe.KV
+        G[s, s] += omega_s * fe.G1
+        KC[s, s] += p["rotating_damping"] * tau * omega_s * fe.KR
+    M[f0:, f0:] = np.diag([p["frame_mass_kg"]] * 3 + [p["frame_roll_inertia_kg_m2"], p["frame_pitch_inertia_kg_m2"],
+                                                      p["frame_yaw_inertia_kg_m2"]])
+
+    def spring(d: np.ndarray, k: float, c: float, into: np.ndarray = K) -> None:
+        into[:] += k * np.outer(d, d)
+        C[:] += c * np.outer(d, d)
+
+    hf = p["frame_cg_height_above_axle_m"]
+    journal_nodes = []
+    prim = {0: ("longitudinal", 0), 1: ("lateral", 1), 2: ("vertical", 2)}
+    for k, fe in enumerate(ws):
+        xk = a if k == 0 else -a
+        for side in (1.0, -1.0):
+            j = fe.node_index(side * lay.journal_y)
+            journal_nodes.append(offsets[k] + j * DOFS_PER_NODE)
+            box = np.zeros((3, n))
+            box[0, offsets[k] + fe.node_dof(j, UX)] = 1.0
+            box[1, offsets[k] + fe.y_axle] = 1.0
+            box[2, offsets[k] + fe.node_dof(j, UZ)] = 1.0
+            fp = _frame_point_rows(n, f0, np.array([xk, side * lay.journal_y, hf]))
+            for comp, (name, _) in prim.items():
+                spring(fp[comp] - box[comp], p[f"primary_{name}_stiffness_N_per_m"], p[f"primary_{name}_damping_N_s_per_m"])
+    hs = p["secondary_height_above_frame_cg_m"]
+    sec_rows = []
+    K_sec = np.zeros((n, n))
+    for side in (1.0, -1.0):
+        fp = _frame_point_rows(n, f0, np.array([0.0, side * p["secondary_half_spacing_m"], -hs]))
+        sec_rows.append(fp[2])
+        for comp, name in ((0, "longitudinal"), (1, "lateral"), (2, "vertical")):
+            spring(fp[comp], p[f"secondary_{name}_stiffness_N_per_m"], p[f"secondary_{name}_damping_N_s_per_m"], K_sec)
+    K += K_sec
+
+    rows = {key: np.zeros((N_WHEELS, n)) for key in ("x", "y", "z", "theta_x", "theta_z")}
+    g_half = p["contact_half_gauge_m"]
+    for i in range(N_WHEELS):
+        k, ring = divmod(i, 2)  # ring 0 = right (+y), 1 = left (-y)
+        fe = ws[k]
+        side = 1.0 if ring == 0 else -1.0
+        e = side * (g_half - lay.hub_y)
+        for key, row in fe.contact_rows(ring, R, e).items():
+            rows[key][i, offsets[k]:offsets[k] + nw] = row
+    loads = np.hstack([-rows["z"].T, rows["x"].T, rows["y"].T, rows["theta_z"].T])
+
+    # absolute static loads: gravity on every mass plus the car-body load on the secondary springs
+    rz = np.zeros(n)
+    for k, fe in enumerate(ws):
+        rz[offsets[k]:offsets[k] + nw] = fe.rigid_translation("z")
+    rz[f0 + 2] = 1.0
+    bogie_mass = float(rz @ M @ rz)
+    P = car_body_load_per_side(p, bogie_mass)
+    gravity_load = GRAVITY_M_PER_S2 * (M @ rz) + P * (sec_rows[0] + sec_rows[1])
+
+    labels = [f"ws{k + 1}.{lab}" for k, fe in enumerate(ws) for lab in fe.labels] + [f"frame.{d}" for d in FRAME_DOFS]
+    return BogieFE(M=M, K=K, C=C, G=G, KC=KC, loads=loads, rows=rows, wheelsets=ws, offsets=offsets, frame=f0,
+                   labels=labels, omega_s=omega_s, gravity_load=gravity_load, journal_nodes=journal_nodes,
+                   K_secondary=K_sec)
+
+
+def static_equilibrium(fe: BogieFE) -> tuple[np.ndarray, np.ndarray]:
+    """Absolute static state of the non-rotating bogie on rigid rails (contact points pinned in x, y, z).
+
+    The car body rests on the secondary springs with its load (so the springs transmit exactly that
+    load: their stiffness to the fixed body is left out here). Returns (q_static (m, rad), normal
+    contact forces (N, compression positive)) under gravity and the car-body load from the full FE
+    model: an independent check of the load balance behind the equilibrium formulation.
+    """
+    Cn = np.vstack([fe.rows["z"], fe.rows["x"], fe.rows["y"]])
+    nc = Cn.shape[0]
+    KKT = np.block([[fe.K - fe.K_secondary, -Cn.T], [Cn, np.zeros((nc, nc))]])
+    sol = np.linalg.solve(KKT, np.concatenate([fe.gravity_load, np.zeros(nc)]))
+    q, r = sol[:fe.n], sol[fe.n:]
+    return q, -r[:N_WHEELS]  # r: force on the wheel along +z; compression pushes up
+
+
+# --------------------------------------------------------------------------- modal reduction
+@dataclass
+class Reduction:
+    T: np.ndarray  # n x m basis: retained modes then static-correction vectors (M-orthonormal)
+    frequencies_Hz: np.ndarray  # undamped non-rotating frequency of every basis vector (m)
+    n_modes: int  # retained normal modes (the first n_modes columns)
+
+
+def modal_reduction(M: np.ndarray, K: np.ndarray, loads: np.ndarray, cutoff_Hz: float,
+                    static_correction: bool = True, rel_tol: float = 1e-10) -> Reduction:
+    """Normal modes below ``cutoff_Hz`` plus the residual static flexibility of the rest for ``loads``."""
+    from scipy.linalg import eigh
+
+    w2, Phi = eigh(K, M)
+    w2 = np.maximum(w2, 0.0)
+    keep = w2 < (2 * np.pi * cutoff_Hz) ** 2
+    Phi_r = Phi[:, keep]
+    cols, freqs = [Phi_r], [np.sqrt(w2[keep]) / (2 * np.pi)]
+    if static_correction and not keep.all():
+        Phi_d, w2_d = Phi[:, ~keep], w2[~keep]
+        X = Phi_d @ ((Phi_d.T @ loads) / w2_d[:, None])  # residual flexibility of the discarded modes
+        S = X.T @ M @ X
+        lam, U = np.linalg.eigh(0.5 * (S + S.T))
+        ok = lam > rel_tol * max(lam.max(), 0.0)
+        if ok.any():
+            Y = X @ (U[:, ok] / np.sqrt(lam[ok]))
+            Ky = Y.T @ K @ Y
+            mu, Vk = np.linalg.eigh(0.5 * (Ky + Ky.T))
+            cols.append(Y @ Vk)
+            freqs.append(np.sqrt(np.maximum(mu, 0.0)) / (2 * np.pi))
+    return Reduction(T=np.hstack(cols), frequencies_Hz=np.concatenate(freqs), n_modes=int(keep.sum()))
+
+
+# --------------------------------------------------------------------------- the model
+class FlexibleBogie:
+    """Flexible-wheelset bogie; ``state['x']`` = [eta, eta'] (reduced coordinates). See the module docstring.
+
+    Force vectors F given to derivative/advance hold either the 4 normal forces [Fz1..4] or all 16
+    inputs [Fz1..4, Fx1..4, Fy1..4, Mz1..4] (N, N m).
+    """
+
+    def __init__(self, params: dict[str, float]):
+        self.p = p = dict(params)
+        self.fe = fe = build_bogie_fe(p)
+        self.reduction = red = modal_reduction(fe.M, fe.K, fe.loads, p["mode_cutoff_Hz"], bool(p["static_correction"]))
+        T = red.T
+        m = T.shape[1]
+        Mr = T.T @ fe.M @ T
+        Kr = T.T @ (fe.K + fe.KC) @ T
+        Cr = T.T @ (fe.C + fe.G) @ T
+        self.K_elastic = 0.5 * (T.T @ fe.K @ T + (T.T @ fe.K @ T).T)
+        self.M_reduced = 0.5 * (Mr + Mr.T)
+        Minv = np.linalg.inv(self.M_reduced)
+        self.A = np.block([[np.zeros((m, m)), np.eye(m)], [-Minv @ Kr, -Minv @ Cr]])
+        self.B = np.vstack([np.zeros((m, N_LOADS)), Minv @ (T.T @ fe.loads)])
+        self.integrator = FirstOrderHoldIntegrator(self.A, self.B)
+        self.n_coordinates = m
+        self.F_static = np.full(N_WHEELS, p["static_wheel_load_N"])
+        self.u_static = np.concatenate([self.F_static, np.zeros(3 * N_WHEELS)])
+        self.speed = p["speed_m_per_s"]
+        self.omega_s = fe.omega_s
+        R = p["wheel_radius_m"]
+        self.Z, self.X, self.Y = fe.rows["z"] @ T, fe.rows["x"] @ T, fe.rows["y"] @ T
+        self.TX, self.TZ = fe.rows["theta_x"] @ T, fe.rows["theta_z"] @ T
+        zero = np.zeros((N_WHEELS, m))
+        # y_out = O @ x for x = [eta, eta']: z, vz, vx_slip, vy, omega_z
+        self.O = {"z": np.hstack([self.Z, zero]), "vz": np.hstack([zero, self.Z]),
+                  "vx_slip": np.hstack([zero, self.X]),
+                  "vy": np.hstack([self.omega_s * R * self.TZ, self.Y]),
+                  "omega_z": np.hstack([self.omega_s * self.TX, self.TZ])}
+        self.wheel_offsets = np.array([0.0, 0.0, -p["wheelbase_m"], -p["wheelbase_m"]])
+        self.state = {"x": np.zeros(2 * m)}
+
+    def _inputs(self, F: np.ndarray) -> np.ndarray:
+        F = np.asarray(F, float)
+        if F.shape == (N_WHEELS,):
+            return np.concatenate([F, np.zeros(3 * N_WHEELS)]) - self.u_static
+        if F.shape == (N_LOADS,):
+            return F - self.u_static
+        raise ValueError(f"force vector must have 4 (Fz) or 16 (Fz, Fx, Fy, Mz) entries, got shape {F.shape}")
+
+    def wheel_positions(self, t: float) -> np.ndarray:
+        return self.p["leading_wheelset_x0_m"] + self.wheel_offsets + self.speed * t
+
+    def outputs(self, t: float, x: np.ndarray) -> dict[str, np.ndarray]:
+        out = {key: O @ x for key, O in self.O.items()}
+        out["x"] = self.wheel_positions(t)
+        out["Fz_static"] = self.F_static
+        out["V"] = np.full(N_WHEELS, self.speed)
+        return out
+
+    def derivative(self, t: float, x: np.ndarray, F: np.ndarray) -> np.ndarray:
+        return self.A @ x + self.B @ self._inputs(F)
+
+    def advance(self, t: float, h: float, F0: np.ndarray, F1: np.ndarray) -> np.ndarray:
+        u0, u1 = self._inputs(F0), self._inputs(F1)
+        self.state["x"] = self.integrator.step(self.state["x"], u0, u1, h)
+        return self.state["x"]
+
+    def energy(self, x: np.ndarray) -> float:
+        """Kinetic plus elastic energy (J) of the motion about static equilibrium."""
+        m = self.n_coordinates
+        q, v = x[:m], x[m:]
+        return float(0.5 * v @ self.M_reduced @ v + 0.5 * q @ self.K_elastic @ q)
+
+    def full_displacements(self, x: np.ndarray) -> np.ndarray:
+        """Physical FE coordinates q (deviation from equilibrium) of state x."""
+        return self.reduction.T @ x[:self.n_coordinates]
