@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import ast
 import hashlib
+import importlib
 import json
 import shutil
 import subprocess
@@ -53,6 +54,12 @@ def discover_fmus() -> dict[str, FmuSpec]:
 
 
 FMU_SPECS: dict[str, FmuSpec] = discover_fmus()
+
+
+def adapter_module(name: str):
+    """The imported adapter module of a built-in FMU (its default_parameters and make_model)."""
+    rel = FMU_SPECS[name].script.relative_to(REPO_ROOT).with_suffix("")
+    return importlib.import_module(".".join(rel.parts))
 
 
 def _module_file(module: str) -> Path | None:

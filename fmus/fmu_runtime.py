@@ -18,6 +18,11 @@ importer; this class supplies the semantics):
   (default) the model sees inputs varying linearly across the step (second order in h), with
   ``"hold"`` it sees the new values over the whole step (zero-order hold, first order).
 
+No Python exception ever leaves an FMI entry point: pythonfmu 0.7.0's C++ error path for an
+exception raised into it corrupts the heap (a segmentation fault in a later garbage collection, in
+4 of 5 runs here). Errors are logged with status error instead and fail the step: ``doStep``
+returns false (fmi2Discard), and an error during initialization fails every later ``doStep``.
+
 The FMU state (``canGetAndSetFMUstate``) is complete: the model's ``state`` dict, current and
 previous inputs, outputs and time are copied on get and again on set, so a saved state can be
 restored any number of times.
@@ -79,6 +84,7 @@ class RailcosimSlave(Fmi2Slave):
         self.time = 0.0
         self.model = None
         self._initializing = True
+        self._failure: str | None = None
         self.add_parameter("input_interpolation", "linear",
                            "how inputs vary across a step: 'linear' from the last accepted values (2nd order) or 'hold'")
 
@@ -137,6 +143,11 @@ class RailcosimSlave(Fmi2Slave):
         """See the class docstring."""
 
     # ----------------------------------------------------------------- FMI semantics
+    def _fail(self, where: str, exc: Exception) -> None:
+        """Record and log an error; every later doStep fails with it."""
+        self._failure = f"{type(self).__name__}.{where}: {type(exc).__name__}: {exc}"
+        self.log(self._failure, Fmi2Status.error)
+
     def _model(self):
         if self.model is None:
             mode = self.params["input_interpolation"]
@@ -146,28 +157,39 @@ class RailcosimSlave(Fmi2Slave):
         return self.model
 
     def get_real(self, vrs):
-        if self._initializing and self._output_names:
-            self._model()
-            self.y = np.asarray(self.initial_outputs(self.u.copy()), dtype=float)
+        if self._initializing and self._output_names and self._failure is None:
+            try:
+                self._model()
+                self.y = np.asarray(self.initial_outputs(self.u.copy()), dtype=float)
+            except Exception as exc:
+                self._fail("initial outputs", exc)
         return super().get_real(vrs)
 
     def setup_experiment(self, start_time, stop_time, tolerance):
         self.time = float(start_time)
 
     def exit_initialization_mode(self):
-        self._model()
-        self.y = np.asarray(self.initialize(self.u.copy()), dtype=float)
-        self.u_prev = self.u.copy()
         self._initializing = False
+        if self._failure is not None:
+            return
+        try:
+            self._model()
+            self.y = np.asarray(self.initialize(self.u.copy()), dtype=float)
+            self.u_prev = self.u.copy()
+        except Exception as exc:
+            self._fail("exit_initialization_mode", exc)
 
     def do_step(self, current_time, step_size):
+        if self._failure is not None:
+            self.log(self._failure, Fmi2Status.error)
+            return False
         u_end = self.u.copy()
         u_start = self.u_prev if self.params["input_interpolation"] == "linear" else u_end
         try:
             self.y = np.asarray(self.advance(current_time, step_size, u_start, u_end), dtype=float)
-        except Exception as exc:  # reported through the FMI logger, then fmi2Error
-            self.log(f"{type(self).__name__}.do_step at t={current_time:.9g} s: {exc}", Fmi2Status.error)
-            raise
+        except Exception as exc:
+            self._fail(f"do_step at t={current_time:.9g} s", exc)
+            return False
         self.u_prev = u_end
         self.time = current_time + step_size
         return True
@@ -177,6 +199,7 @@ class RailcosimSlave(Fmi2Slave):
             "model_state": copy_state(self.model.state) if self.model is not None else None,
             "u": self.u.copy(), "u_prev": self.u_prev.copy(), "y": self.y.copy(),
             "time": self.time, "initializing": self._initializing, "params": dict(self.params),
+            "failure": self._failure,
         }
 
     def _set_fmu_state(self, state):
@@ -186,6 +209,7 @@ class RailcosimSlave(Fmi2Slave):
         self.y = state["y"].copy()
         self.time = state["time"]
         self._initializing = state["initializing"]
+        self._failure = state["failure"]
         if state["model_state"] is not None:
             self._model().state = copy_state(state["model_state"])
 

@@ -61,7 +61,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from orchestrator.execution import resolve_fmu_paths
+    from orchestrator.execution import check_builtin_parameters, resolve_fmu_paths
     from orchestrator.slave import FmuSlave
     from orchestrator.wiring import resolve_wiring
 
@@ -70,6 +70,7 @@ def cmd_validate(args) -> int:
     slaves = {n: FmuSlave(n, p, scenario.fmus[n].parameters) for n, p in paths.items()}
     try:
         wiring = resolve_wiring(scenario, {n: s.model_description for n, s in slaves.items()})
+        check_builtin_parameters(scenario)
     finally:
         for s in slaves.values():
             s.close()

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from orchestrator.coupling import make_scheme
-from orchestrator.errors import RailcosimError
+from orchestrator.errors import RailcosimError, ScenarioError
 from orchestrator.observers import InstanceInfo, Observer, PortInfo, RunInfo, RunSummary
 from orchestrator.scenario import Scenario
 from orchestrator.slave import FmuSlave
@@ -36,6 +36,24 @@ def resolve_fmu_paths(scenario: Scenario) -> dict[str, Path]:
     builtins = sorted({e.builtin for e in scenario.fmus.values() if e.builtin})
     built = ensure_built(builtins) if builtins else {}
     return {name: (built[e.builtin][0] if e.builtin else e.path) for name, e in scenario.fmus.items()}
+
+
+def check_builtin_parameters(scenario: Scenario) -> None:
+    """Build each built-in FMU's FMI-free model from the scenario's parameters, so that a bad value
+    (a missing profile file, a negative mass) is reported before the run with file and key."""
+    from fmus.build import adapter_module
+
+    problems = []
+    for name, entry in scenario.fmus.items():
+        if entry.builtin is None:
+            continue
+        module = adapter_module(entry.builtin)
+        try:
+            module.make_model(module.default_parameters() | entry.parameters)
+        except (ValueError, KeyError, OSError) as exc:
+            problems.append(f"{scenario.file}: fmus.{name}.parameters: {exc}")
+    if problems:
+        raise ScenarioError(problems)
 
 
 def _port(var) -> PortInfo:
@@ -121,6 +139,7 @@ def run_scenario(scenario: Scenario, observers: list[Observer] = ()) -> RunSumma
         for name, entry in scenario.fmus.items():
             slaves[name] = FmuSlave(name, paths[name], entry.parameters)
         wiring = resolve_wiring(scenario, {n: s.model_description for n, s in slaves.items()})
+        check_builtin_parameters(scenario)
         for name in wiring.order:
             slaves[name].select_ports(wiring.inputs[name], wiring.outputs[name])
         scheme = make_scheme({n: slaves[n] for n in wiring.order}, wiring, scenario.coupling)

@@ -8,7 +8,6 @@ DOP853 at tight tolerances, it is the reference the coupling algorithms are veri
 """
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,14 +35,6 @@ class ReferenceSolution:
     times: np.ndarray
     forces: np.ndarray
     static_loads: np.ndarray
-
-
-def adapter_module(builtin: str):
-    """The adapter module of a built-in FMU (for default_parameters and make_model)."""
-    from fmus.build import FMU_SPECS, REPO_ROOT
-
-    rel = FMU_SPECS[builtin].script.relative_to(REPO_ROOT).with_suffix("")
-    return importlib.import_module(".".join(rel.parts))
 
 
 def _roles(scenario: Scenario) -> dict[str, str]:
@@ -85,6 +76,8 @@ def solve_reference(scenario: Scenario, rtol: float = 1e-9, atol: float = 1e-13)
     roles = _roles(scenario)
     models = {}
     for role, name in roles.items():
+        from fmus.build import adapter_module
+
         module = adapter_module(scenario.fmus[name].builtin)
         models[role] = module.make_model(module.default_parameters() | scenario.fmus[name].parameters)
     vehicle, track, contact = models["vehicle"], models["track"], models["wheel_rail"]

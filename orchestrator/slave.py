@@ -41,6 +41,10 @@ class CoSimSlave(Protocol):
 class FmuSlave:
     """An FMI 2.0 co-simulation FMU driven through fmpy, with timing of the time spent inside it."""
 
+    # pythonfmu FMUs in one process may call the logger callback of another instance; messages are
+    # routed by the instance name the FMU passes
+    _instances: dict[str, "FmuSlave"] = {}
+
     def __init__(self, name: str, path: Path, parameters: dict | None = None):
         import fmpy
 
@@ -72,8 +76,10 @@ class FmuSlave:
 
     def _logger(self, component, instance_name, status, category, message):
         text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
-        self.messages.append(f"[{FMI_STATUS.get(status, status)}] {text}")
-        del self.messages[:-50]
+        name = instance_name.decode("utf-8", "replace") if isinstance(instance_name, bytes) else str(instance_name)
+        target = self._instances.get(name, self)
+        target.messages.append(f"[{FMI_STATUS.get(status, status)}] {text}")
+        del target.messages[:-50]
 
     def _call(self, function: str, fn, *args, **kwargs):
         from fmpy.fmi1 import FMICallException
@@ -104,7 +110,8 @@ class FmuSlave:
         addLoggerProxy(byref(self._callbacks))
         self._fmu = FMU2Slave(guid=md.guid, unzipDirectory=self._unzip_dir,
                               modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
-        self._call("fmi2Instantiate", self._fmu.instantiate, callbacks=self._callbacks, loggingOn=False)
+        self._instances[self.name] = self
+        self._call("fmi2Instantiate", self._fmu.instantiate, callbacks=self._callbacks, loggingOn=True)
         self._phase = "instantiated"
         self._apply_parameters()
         self._call("fmi2SetupExperiment", self._fmu.setupExperiment, startTime=start_time)
@@ -164,6 +171,8 @@ class FmuSlave:
         """Terminate (if initialised) and free the instance, then remove the unpacked files. Idempotent."""
         fmu, self._fmu = self._fmu, None
         phase, self._phase = self._phase, "closed"
+        if self._instances.get(self.name) is self:
+            del self._instances[self.name]
         try:
             if fmu is not None:
                 if phase in ("initialization", "stepping"):

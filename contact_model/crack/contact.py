@@ -116,19 +116,23 @@ def _solve_sets(prob: Problem, contact, stick, sgn, closed, cstick, csgn):
     cols_l = A[np.ix_(rows, 2 * ns + iL)] + A[np.ix_(rows, 2 * ns + nc + iL)] * wt
     cols_t = A[np.ix_(rows, 2 * ns + nc + iT)]
     m = len(rows)
-    M = np.zeros((m + 2, m + 2))
-    M[:m, :m] = np.hstack([cols_p, cols_q, cols_l, cols_t])
     nP, nQ = len(iP), len(iQ)
+    # with no sticking node the wheel's rigid shift is free and sum q = 0 cannot be imposed (gross slip,
+    # or mu = 0 where q = 0 anyway): drop that unknown and row
+    k = 2 if nQ else 1
+    M = np.zeros((m + k, m + k))
+    M[:m, :m] = np.hstack([cols_p, cols_q, cols_l, cols_t])
     M[:nP, m] = -1.0  # -delta in the gap rows
-    M[nP:nP + nQ, m + 1] = 1.0  # +drho in the stick rows
     M[m, :nP] = 1.0  # sum p = P
-    M[m + 1, :nP] = wq  # sum q = 0
-    M[m + 1, nP:nP + nQ] = 1.0
-    rhs = np.concatenate([-prob.gap_surface[iP], prob.v_prev[iQ], -prob.gap_crack[iL], prob.w_prev[iT], [prob.load, 0.0]])
-    # scale unknowns (forces ~ load/ns, displacements ~ A*load) for conditioning
+    rhs = np.concatenate([-prob.gap_surface[iP], prob.v_prev[iQ], -prob.gap_crack[iL], prob.w_prev[iT], [prob.load, 0.0][:k]])
+    if nQ:
+        M[nP:nP + nQ, m + 1] = 1.0  # +drho in the stick rows
+        M[m + 1, :nP] = wq  # sum q = 0
+        M[m + 1, nP:nP + nQ] = 1.0
+    # scale unknowns (forces ~ load/n, displacements ~ A*load) for conditioning
     fs = prob.load / max(nP, 1)
-    ds = np.abs(A[np.ix_(iP, iP)]).max() * prob.load if nP else 1.0
-    D = np.concatenate([np.full(m, fs), [ds, ds]])
+    ds = np.abs(A[np.ix_(iP, iP)]).max() * prob.load
+    D = np.concatenate([np.full(m, fs), [ds, ds][:k]])
     y = np.linalg.solve(M * D[None, :], rhs) * D
     f = np.zeros(2 * ns + 2 * nc)
     f[iP] = y[:nP]
@@ -138,7 +142,7 @@ def _solve_sets(prob: Problem, contact, stick, sgn, closed, cstick, csgn):
     f[2 * ns + iL] = y[o:o + len(iL)]
     f[2 * ns + nc + iL] = wt * y[o:o + len(iL)]
     f[2 * ns + nc + iT] = y[o + len(iL):m]
-    return f, y[m], y[m + 1]
+    return f, y[m], (y[m + 1] if nQ else 0.0)
 
 
 def solve(prob: Problem, contact: np.ndarray, stick: np.ndarray, closed: np.ndarray,
@@ -158,8 +162,6 @@ def solve(prob: Problem, contact: np.ndarray, stick: np.ndarray, closed: np.ndar
     for it in range(1, max_iterations + 1):
         if not contact.any():
             contact[np.argmin(prob.gap_surface)] = True
-        if not stick.any():
-            stick[np.flatnonzero(contact)[np.argmin(np.abs(prob.gap_surface[contact]))]] = True
         f, delta, drho = _solve_sets(prob, contact, stick, sgn, closed, cstick, csgn)
         new = _sets(prob, f, delta, drho)
         key = tuple(np.packbits(s).tobytes() for s in (contact, stick, closed, cstick)) + (np.sign(sgn[contact & ~stick]).tobytes(),)

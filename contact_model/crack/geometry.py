@@ -70,7 +70,8 @@ class WheelMesh:
     radius: float
 
 
-def _gmsh_session():
+def gmsh_session():
+    """Initialised, cleared headless gmsh module with the size options the meshes here rely on."""
     import gmsh
 
     if not gmsh.isInitialized():
@@ -105,8 +106,9 @@ def _distance(gmsh, curves=(), points=(), sampling: int = 400) -> int:
     return f
 
 
-def _extract(gmsh) -> tuple[np.ndarray, np.ndarray, dict[int, int]]:
-    """Triangles of the whole model, vertices renumbered 0..n-1, unreferenced nodes dropped."""
+def extract_mesh(gmsh) -> tuple[np.ndarray, np.ndarray, dict[int, int]]:
+    """(p, t, index_of_tag) of the current gmsh model's triangles: vertices renumbered 0..n-1 in tag
+    order, unreferenced nodes (e.g. arc centres) dropped, triangles counter-clockwise."""
     tags, coords, _ = gmsh.model.mesh.getNodes()
     xyz = coords.reshape(-1, 3)
     _, _, node_tags = gmsh.model.mesh.getElements(2)
@@ -124,7 +126,8 @@ def _extract(gmsh) -> tuple[np.ndarray, np.ndarray, dict[int, int]]:
     return p, t.astype(np.int64), new_of_tag
 
 
-def _curve_vertices(gmsh, dim: int, tag: int, new_of_tag: dict[int, int]) -> np.ndarray:
+def curve_vertices(gmsh, dim: int, tag: int, new_of_tag: dict[int, int]) -> np.ndarray:
+    """Sorted renumbered vertices on entity (dim, tag), its boundary included."""
     node_tags, _, _ = gmsh.model.mesh.getNodes(dim, tag, includeBoundary=True)
     return np.array(sorted({new_of_tag[int(n)] for n in node_tags if int(n) in new_of_tag}))
 
@@ -141,7 +144,7 @@ def contact_path(cfg: CrackConfig) -> tuple[float, float]:
 
 def mesh_rail(cfg: CrackConfig) -> tuple[RailMesh, RailMesh]:
     """Mesh the prism once; return (tied, cracked) meshes sharing vertex coordinates."""
-    gmsh = _gmsh_session()
+    gmsh = gmsh_session()
     geo = gmsh.model.geo
     h, hc = cfg.surface_size, cfg.coarse_size
     x_lo, x_hi = contact_path(cfg)
@@ -177,8 +180,8 @@ def mesh_rail(cfg: CrackConfig) -> tuple[RailMesh, RailMesh]:
     gmsh.model.mesh.field.setAsBackgroundMesh(f_min)
     gmsh.model.mesh.generate(2)
 
-    p, t, new_of_tag = _extract(gmsh)
-    crack_vertices = _curve_vertices(gmsh, 1, crack, new_of_tag)
+    p, t, new_of_tag = extract_mesh(gmsh)
+    crack_vertices = curve_vertices(gmsh, 1, crack, new_of_tag)
     gmsh.clear()
 
     s = (p[:, crack_vertices].T @ e_t)
@@ -219,7 +222,7 @@ def split_seam(mesh: TriMesh, seam: np.ndarray, origin: np.ndarray, normal: np.n
 
 def mesh_wheel(cfg: CrackConfig, half_arc: float) -> WheelMesh:
     """Mesh the wheel disk; the bottom arc (half-length ``half_arc`` in m) is uniformly divided."""
-    gmsh = _gmsh_session()
+    gmsh = gmsh_session()
     geo = gmsh.model.geo
     R, r_hub, h, hc = cfg.wheel_radius, cfg.hub_radius, cfg.surface_size, 4 * cfg.coarse_size
     n_half = int(math.ceil(half_arc / h))
@@ -241,9 +244,9 @@ def mesh_wheel(cfg: CrackConfig, half_arc: float) -> WheelMesh:
                        h, hc, 1.5e-3, 1.5e-3 + 4.0 * (hc - h))
     gmsh.model.mesh.field.setAsBackgroundMesh(f_rim)
     gmsh.model.mesh.generate(2)
-    p, t, new_of_tag = _extract(gmsh)
-    bottom = _curve_vertices(gmsh, 1, outer[0], new_of_tag)
-    hub = np.unique(np.concatenate([_curve_vertices(gmsh, 1, k, new_of_tag) for k in inner]))
+    p, t, new_of_tag = extract_mesh(gmsh)
+    bottom = curve_vertices(gmsh, 1, outer[0], new_of_tag)
+    hub = np.unique(np.concatenate([curve_vertices(gmsh, 1, k, new_of_tag) for k in inner]))
     gmsh.clear()
     bottom = bottom[np.argsort(p[0, bottom])]
     return WheelMesh(TriMesh(p, t), bottom, hub, R)

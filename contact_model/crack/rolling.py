@@ -51,12 +51,13 @@ class Models:
 
     cfg: CrackConfig
     tied: RailCompliance
-    cracked: RailCompliance
+    cracked: RailCompliance | None
     wheel: RimKernel
     mesh_seconds: float
 
 
-def _rail_compliance(cfg: CrackConfig, rail: geometry.RailMesh) -> RailCompliance:
+def rail_compliance(cfg: CrackConfig, rail: geometry.RailMesh) -> RailCompliance:
+    """Assemble (base clamped), factorise and compute the compliance of one rail mesh."""
     t0 = time.perf_counter()
     base = np.flatnonzero(np.isclose(rail.mesh.p[1], -rail.depth))
     model = fe.assemble(rail.mesh, cfg.E, cfg.nu, base)
@@ -76,14 +77,17 @@ def _rail_compliance(cfg: CrackConfig, rail: geometry.RailMesh) -> RailComplianc
                           {"assembly": t1 - t0, "factorisation": fac.seconds, "compliance": t3 - t2})
 
 
-def build_models(cfg: CrackConfig) -> Models:
-    """Mesh (once, shared by the tied and cracked rail), assemble, factorise, compliance; FE wheel kernel."""
+def build_models(cfg: CrackConfig, with_crack: bool = True) -> Models:
+    """Mesh (once, shared by the tied and cracked rail), assemble, factorise, compliance; FE wheel kernel.
+
+    ``with_crack=False`` builds the tied (uncracked) rail only; ``Models.cracked`` is then None.
+    """
     t0 = time.perf_counter()
     tied_mesh, cracked_mesh = geometry.mesh_rail(cfg)
     t_mesh = time.perf_counter() - t0
-    tied = _rail_compliance(cfg, tied_mesh)
-    cracked = _rail_compliance(cfg, cracked_mesh)
-    if not np.allclose(tied.x, cracked.x):
+    tied = rail_compliance(cfg, tied_mesh)
+    cracked = rail_compliance(cfg, cracked_mesh) if with_crack else None
+    if cracked is not None and not np.allclose(tied.x, cracked.x):
         raise RuntimeError("tied and cracked contact paths differ")
     window = int(math.ceil(cfg.contact_halfwidth / cfg.node_spacing))
     step_nodes = int(round(cfg.step / cfg.node_spacing))

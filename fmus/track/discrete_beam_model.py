@@ -53,7 +53,7 @@ def discrete_beam_parameters() -> dict[str, float]:
         "first_sleeper_x_m": 0.0,
         "track_start_x_m": -9.0,
         "n_bays": 60.0,
-        "elements_per_bay": 4.0,
+        "elements_per_bay": 8.0,
         "cutoff_frequency_Hz": 3000.0,
         "static_correction": 1.0,
         "end_damping_length_m": 3.0,

@@ -376,11 +376,15 @@ class ModalBeamTrack:
         gcc = self.mesh.internal_compliance([x])[0]
         H = np.zeros(len(freqs), complex)
         if method == "full":
+            from scipy.sparse import csc_matrix
+            from scipy.sparse.linalg import splu
+
             f = np.zeros(self.K.shape[0])
             f[dofs[0]] = N[0]
+            Ks, Cs, Ms = (csc_matrix(A) for A in (self.K, self.C, self.M))
             for k, fr in enumerate(freqs):
                 w = 2 * math.pi * fr
-                u = solve(self.K + 1j * w * self.C - w * w * self.M, f)
+                u = splu((Ks + 1j * w * Cs - w * w * Ms).tocsc()).solve(f.astype(complex))
                 H[k] = f @ u + gcc
         elif method == "modal":
             phi, _ = self.mode_values([x])

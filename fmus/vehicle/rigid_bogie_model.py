@@ -120,6 +120,11 @@ class RigidBogie:
 
     def __init__(self, params: dict[str, float]):
         self.p = params
+        for key, value in params.items():
+            if key.endswith(("_kg", "_kg_m2", "_N", "_N_per_m", "wheelbase_m", "half_gauge_m", "spacing_m")) and not value > 0:
+                raise ValueError(f"rigid_bogie parameter {key} must be positive, got {value!r}")
+            if key.endswith("_N_s_per_m") and not value >= 0:
+                raise ValueError(f"rigid_bogie parameter {key} must be >= 0, got {value!r}")
         car_body_load_per_side(params)  # validates the load balance
         self.system = rigid_bogie_system(params)
         A, B = self.system.first_order()

@@ -1,0 +1,186 @@
+"""Natural frequencies and one-line mode descriptions of the vehicle models (FMI-free).
+
+* ``wheelset_free_modes``: one flexible wheelset, free-free (no axle boxes, no suspension), not rotating.
+* ``bogie_supported_modes``: the flexible bogie on rigid supports (the four contact points pinned
+  vertically), not rotating; the wheelset spin modes appear as rigid-body modes at 0 Hz.
+* ``rigid_bogie_modes``: the rigid bogie on its suspension (free) and on rigid supports.
+* ``wheel_ring_frequencies``: the wheel alone with its hub clamped: one-nodal-diameter (ring tilt,
+  sqrt(k_theta / I_d)) and zero-nodal-diameter (ring axial, sqrt(k_axial / m_ring)).
+
+Descriptions come from the share of each mode's kinetic energy per DOF group and, for bending,
+from the number of sign changes (nodes) and the symmetry of the deflection along the axle.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fmus.vehicle.wheelset_beam import DOFS_PER_NODE, PHI, SX, SZ, UX, UZ, WheelsetFE
+
+RIGID_HZ = 0.5  # below: rigid-body mode
+
+
+@dataclass
+class Mode:
+    frequency_Hz: float
+    description: str
+    shape: np.ndarray  # mass-normalised physical coordinates of the system it came from
+    system: str  # 'wheelset', 'flexible_bogie_supported', 'rigid_bogie_free', 'rigid_bogie_supported'
+
+
+def _eig(K: np.ndarray, M: np.ndarray, N: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Frequencies (Hz) and mass-normalised shapes; constrained to q = N r if N is given."""
+    from scipy.linalg import eigh
+
+    if N is None:
+        w2, Phi = eigh(K, M)
+    else:
+        w2, R = eigh(N.T @ K @ N, N.T @ M @ N)
+        Phi = N @ R
+    return np.sqrt(np.maximum(w2, 0.0)) / (2 * np.pi), Phi
+
+
+def _wheelset_groups(fe: WheelsetFE, offset: int = 0) -> dict[str, np.ndarray]:
+    nn = len(fe.nodes)
+    node = lambda comps: np.array([offset + j * DOFS_PER_NODE + c for j in range(nn) for c in comps])
+    return {"vertical": node((UZ, SZ)), "longitudinal": node((UX, SX)), "torsion": node((PHI,)),
+            "lateral": np.array([offset + fe.y_axle] + [offset + d[0] for d in fe.ring_dofs]),
+            "rim tilt": np.array([offset + d for t in fe.ring_dofs for d in t[1:]])}
+
+
+def _shares(shape: np.ndarray, M: np.ndarray, groups: dict[str, np.ndarray]) -> dict[str, float]:
+    Mq = M @ shape
+    total = float(shape @ Mq)
+    return {g: float(shape[idx] @ Mq[idx]) / total for g, idx in groups.items()}
+
+
+def _profile_text(fe: WheelsetFE, q: np.ndarray, comp: int) -> str:
+    """'symmetric, 2 nodes' for the displacement component ``comp`` along the axle."""
+    u = q[[j * DOFS_PER_NODE + comp for j in range(len(fe.nodes))]]
+    amp = np.max(np.abs(u))
+    if amp == 0:
+        return ""
+    s = np.sign(np.where(np.abs(u) > 1e-3 * amp, u, 0.0))
+    s = s[s != 0]
+    nodes = int(np.sum(s[1:] != s[:-1]))
+    mirrored = u[::-1]
+    sym = "symmetric" if np.linalg.norm(u - mirrored) < np.linalg.norm(u + mirrored) else "antisymmetric"
+    return f"{sym}, {nodes} node{'s' if nodes != 1 else ''}"
+
+
+def describe_wheelset_mode(fe: WheelsetFE, q: np.ndarray, f: float, offset: int = 0, M: np.ndarray | None = None) -> str:
+    """One line for the wheelset part q (local coordinates) of a mode of frequency f (Hz)."""
+    M = fe.M if M is None else M
+    local = q[offset:offset + fe.n] if len(q) != fe.n else q
+    shares = _shares(local, fe.M, _wheelset_groups(fe))
+    dominant = max(shares, key=shares.get)
+    tilt = shares["rim tilt"]
+    if f < RIGID_HZ:
+        kind = {"vertical": "vertical translation/rotation", "longitudinal": "longitudinal translation/yaw",
+                "torsion": "spin about the axle", "lateral": "lateral translation", "rim tilt": "rotation"}[dominant]
+        return f"rigid body: {kind}"
+    rings = [local[t[0]] for t in fe.ring_dofs]
+    if dominant == "lateral":
+        phase = "in phase (axle moving against them)" if rings[0] * rings[1] > 0 else "in opposition (axle still)"
+        return f"zero-nodal-diameter wheel mode: rims translating axially {phase}, {100 * shares['lateral']:.0f} % KE"
+    if dominant == "torsion":
+        return f"torsion ({_profile_text(fe, local, PHI)})"
+    plane, comp = ("vertical", UZ) if shares["vertical"] + _tilt_share(fe, local, "x") >= \
+        shares["longitudinal"] + _tilt_share(fe, local, "z") else ("horizontal", UX)
+    text = f"{plane}-plane bending ({_profile_text(fe, local, comp)})"
+    if tilt > 0.3:
+        text = f"one-nodal-diameter wheel mode: rims tilting about the {'longitudinal' if plane == 'vertical' else 'vertical'} " \
+               f"diameter ({100 * tilt:.0f} % KE), {text}"
+    return text
+
+
+def _tilt_share(fe: WheelsetFE, q: np.ndarray, axis: str) -> float:
+    k = 1 if axis == "x" else 2
+    idx = [t[k] for t in fe.ring_dofs]
+    Mq = fe.M @ q
+    return float(q[idx] @ Mq[idx]) / float(q @ Mq)
+
+
+def wheelset_free_modes(params: dict | None = None, max_frequency: float = 2000.0) -> list[Mode]:
+    """Free-free flexible wheelset (without axle boxes), not rotating."""
+    from fmus.vehicle.flexible_bogie_model import parameter_set, wheelset_fe
+
+    p = parameter_set("default") if params is None else params
+    fe = wheelset_fe(p, with_axleboxes=False)
+    f, Phi = _eig(fe.K, fe.M)
+    return [Mode(float(f[k]), describe_wheelset_mode(fe, Phi[:, k], f[k]), Phi[:, k], "wheelset")
+            for k in range(len(f)) if f[k] <= max_frequency]
+
+
+def wheel_ring_frequencies(params: dict | None = None) -> dict[str, float]:
+    """Wheel alone, hub clamped: ring tilt (one-nodal-diameter) and ring axial (zero-nodal-diameter), Hz."""
+    from fmus.vehicle.flexible_bogie_model import parameter_set, wheel_inertias
+
+    p = parameter_set("default") if params is None else params
+    wi = wheel_inertias(p)
+    return {"one_nodal_diameter_Hz": float(np.sqrt(p["membrane_rotational_stiffness_N_m_per_rad"] / wi["ring_I_diametral"]) / (2 * np.pi)),
+            "zero_nodal_diameter_Hz": float(np.sqrt(p["membrane_axial_stiffness_N_per_m"] / wi["ring_mass"]) / (2 * np.pi))}
+
+
+def _null_space(Cn: np.ndarray) -> np.ndarray:
+    from scipy.linalg import null_space
+
+    return null_space(Cn)
+
+
+def bogie_supported_modes(params: dict | None = None, max_frequency: float = 2000.0) -> list[Mode]:
+    """Flexible bogie with its four contact points pinned vertically, not rotating."""
+    from fmus.vehicle.flexible_bogie_model import FRAME_DOFS, build_bogie_fe, parameter_set
+
+    p = parameter_set("default") if params is None else params
+    fe = build_bogie_fe(p, speed=0.0)
+    f, Phi = _eig(fe.K, fe.M, _null_space(fe.rows["z"]))
+    groups = {}
+    for k, ws in enumerate(fe.wheelsets):
+        for g, idx in _wheelset_groups(ws, fe.offsets[k]).items():
+            groups[f"wheelset {k + 1} {g}"] = idx
+    frame_names = {"x": "longitudinal", "y": "lateral", "z": "bounce", "roll": "roll", "pitch": "pitch", "yaw": "yaw"}
+    for d, name in enumerate(FRAME_DOFS):
+        groups[f"frame {frame_names[name]}"] = np.array([fe.frame + d])
+    modes = []
+    for k in range(len(f)):
+        if f[k] > max_frequency:
+            continue
+        q = Phi[:, k]
+        shares = _shares(q, fe.M, groups)
+        top = sorted(shares, key=shares.get, reverse=True)[:2]
+        ws_share = [sum(v for g, v in shares.items() if g.startswith(f"wheelset {w + 1}")) for w in range(2)]
+        w = int(np.argmax(ws_share))
+        detail = describe_wheelset_mode(fe.wheelsets[w], q[fe.offsets[w]:fe.offsets[w] + fe.wheelsets[w].n], f[k])
+        phase = ""
+        if min(ws_share) > 0.2:
+            a, b = (q[fe.offsets[i]:fe.offsets[i] + fe.wheelsets[i].n] for i in range(2))
+            phase = ", wheelsets in phase" if a @ b > 0 else ", wheelsets in opposition"
+        lead = " + ".join(f"{g} {100 * shares[g]:.0f} %" for g in top if shares[g] > 0.05)
+        text = f"{lead}; wheelset {w + 1}: {detail}{phase}" if max(ws_share) > 0.3 else lead
+        modes.append(Mode(float(f[k]), text, q, "flexible_bogie_supported"))
+    return modes
+
+
+def rigid_bogie_modes(params: dict | None = None, max_frequency: float = 2000.0) -> list[Mode]:
+    """Rigid bogie: modes on its suspension (free wheels) and with the contact points pinned."""
+    from fmus.vehicle.rigid_bogie_model import freight_bogie_rigid_parameters, rigid_bogie_system
+
+    p = freight_bogie_rigid_parameters() if params is None else params
+    sys = rigid_bogie_system(p)
+    names = ["frame bounce", "frame pitch", "frame roll", "wheelset 1 bounce", "wheelset 1 roll",
+             "wheelset 2 bounce", "wheelset 2 roll"]
+    modes = []
+    for system, N in (("rigid_bogie_free", None), ("rigid_bogie_supported", _null_space(sys.W))):
+        f, Phi = _eig(sys.K, sys.M, N)
+        label = "on suspension" if N is None else "on rigid supports"
+        for k in range(len(f)):
+            if f[k] > max_frequency:
+                continue
+            q = Phi[:, k]
+            e = q * (sys.M @ q)
+            e = e / e.sum()
+            top = [i for i in np.argsort(e)[::-1][:2] if e[i] > 0.05]
+            modes.append(Mode(float(f[k]), f"{label}: " + " + ".join(f"{names[i]} {100 * e[i]:.0f} %" for i in top), q, system))
+    return modes

@@ -1,0 +1,103 @@
+"""Failures mid-run: a clear error, every FMU freed, and a readable partial MCAP up to the failure."""
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+
+from orchestrator.errors import CouplingError, FmuError
+from orchestrator.execution import run_scenario
+from orchestrator.log_reader import inspect_log
+from orchestrator.mcap_log import McapObserver
+from orchestrator.observers import Observer
+
+DATA = Path(__file__).parent / "data"
+
+
+@pytest.fixture(scope="module")
+def failing_track_fmu(tmp_path_factory):
+    out = tmp_path_factory.mktemp("failing")
+    code = ("import sys; from pythonfmu.builder import FmuBuilder; "
+            "FmuBuilder.build_FMU(sys.argv[1], dest=sys.argv[2], canGetAndSetFMUstate=True)")
+    subprocess.run([sys.executable, "-c", code, str(DATA / "failing_track_fmu.py"), str(out)], check=True,
+                   capture_output=True)
+    return out / "FailingTrack.fmu"
+
+
+def messages(path):
+    with open(path, "rb") as fh:
+        return [(c.topic, m) for _, c, m in make_reader(fh).iter_messages()]
+
+
+def test_fmu_failing_at_step_n(failing_track_fmu, short_scenario, tmp_path, built_fmus):
+    log = tmp_path / "fail.mcap"
+    scenario = short_scenario(stop_time=0.01, track=str(failing_track_fmu), overrides=["log.enabled=true"])
+    scenario.fmus["track"].parameters["fail_at_step"] = 5
+    with pytest.raises(FmuError) as info:
+        run_scenario(scenario, [McapObserver(log)])
+    err = info.value
+    assert err.instance == "track" and err.function == "fmi2DoStep"
+    assert any("deliberate failure in step 5" in m for m in err.messages)
+    msgs = messages(log)
+    steps = [m for t, m in msgs if t == "/cosim/coupling"]
+    assert len(steps) == 4  # steps 1-4 accepted, the 5th failed
+    logs = [m.data for t, m in msgs if t == "/cosim/log"]
+    assert any(b"fmi2DoStep" in d for d in logs)
+
+
+def test_nonconvergence_is_an_error_with_a_partial_log(short_scenario, tmp_path, built_fmus):
+    log = tmp_path / "nc.mcap"
+    scenario = short_scenario(overrides=["coupling.max_iterations=1", "coupling.abs_tol=1e-9", "coupling.rel_tol=0.0",
+                                         'coupling.acceleration="none"'])
+    with pytest.raises(CouplingError, match="did not converge"):
+        run_scenario(scenario, [McapObserver(log)])
+    text = inspect_log(log)
+    assert "/cosim/log" in text and "metadata:" in text
+
+
+class InterruptAt(Observer):
+    def __init__(self, n):
+        self.n, self.count = n, 0
+
+    def on_step(self, t_ns, values, report):
+        self.count += 1
+        if self.count == self.n:
+            raise KeyboardInterrupt
+
+
+def test_ctrl_c_closes_the_log_and_frees_the_fmus(short_scenario, tmp_path, built_fmus):
+    log = tmp_path / "int.mcap"
+    scenario = short_scenario(stop_time=0.01)
+    with pytest.raises(KeyboardInterrupt):
+        run_scenario(scenario, [McapObserver(log), InterruptAt(30)])
+    msgs = messages(log)
+    assert len([m for t, m in msgs if t == "/cosim/fmu/vehicle/outputs"]) == 30
+    assert any(b"interrupted" in m.data for t, m in msgs if t == "/cosim/log")
+
+
+def test_killed_run_leaves_a_readable_log(tmp_path, built_fmus):
+    log = tmp_path / "killed.mcap"
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "--no-progress", "--out", str(log),
+                             "--set", "log.flush_every_steps=20", "--stop-time", "30"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        import time
+
+        deadline = time.time() + 60
+        while time.time() < deadline and (not log.exists() or log.stat().st_size < 200_000):
+            time.sleep(0.2)
+    finally:
+        proc.kill()
+        proc.wait()
+    from mcap.stream_reader import StreamReader
+    from mcap.records import Message
+
+    count = 0
+    with open(log, "rb") as fh:
+        try:
+            for record in StreamReader(fh, skip_magic=False).records:
+                count += isinstance(record, Message)
+        except Exception:
+            pass  # the last chunk may be cut mid-write; everything before it is readable
+    assert count > 100

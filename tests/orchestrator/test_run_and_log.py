@@ -1,0 +1,111 @@
+"""End to end: the default scenario through the CLI and the API, its MCAP log, verification."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from orchestrator.cli import main
+from orchestrator.execution import run_scenario
+from orchestrator.mcap_log import McapObserver
+from orchestrator.observers import MemoryObserver
+from orchestrator.scenario import load_scenario
+from orchestrator.verification import verify
+
+
+@pytest.fixture(scope="module")
+def short_log(tmp_path_factory, built_fmus):
+    path = tmp_path_factory.mktemp("logs") / "run.mcap"
+    scenario = load_scenario(stop_time=0.02, overrides=['log.t0="zero"'])
+    summary = run_scenario(scenario, [McapObserver(path)])
+    return path, scenario, summary
+
+
+def test_log_has_every_signal_metadata_and_attachments(short_log):
+    path, scenario, summary = short_log
+    with open(path, "rb") as fh:
+        reader = make_reader(fh)
+        summ = reader.get_summary()
+        counts = {}
+        for ch_id, n in summ.statistics.channel_message_counts.items():
+            counts[summ.channels[ch_id].topic] = n
+        metadata = {m.name: m.metadata for m in reader.iter_metadata()}
+        attachments = [a.name for a in reader.iter_attachments()]
+    steps = scenario.n_steps
+    for inst in ("vehicle", "track", "wheel_rail"):
+        assert counts[f"/cosim/fmu/{inst}/inputs"] == steps + 1
+        assert counts[f"/cosim/fmu/{inst}/outputs"] == steps + 1
+        assert f"fmu/{inst}" in metadata and len(metadata[f"fmu/{inst}"]["sha256"]) == 64
+        assert f"{inst}/modelDescription.xml" in attachments
+    assert counts["/cosim/coupling"] == steps
+    assert counts["/cosim/coupling/iterations"] == summary.total_iterations
+    assert counts["/cosim/log"] >= 2
+    assert metadata["run"]["algorithm"] == "implicit" and metadata["run"]["step_s"] == "0.0001"
+    assert "default.toml" in attachments
+
+
+def test_log_times_are_simulation_time_and_schemas_carry_units(short_log):
+    path, scenario, _ = short_log
+    with open(path, "rb") as fh:
+        reader = make_reader(fh)
+        times, first = [], None
+        for schema, channel, msg in reader.iter_messages(topics=["/cosim/fmu/wheel_rail/outputs"]):
+            times.append(msg.log_time)
+            assert msg.publish_time == msg.log_time
+            first = first or (json.loads(schema.data), json.loads(msg.data))
+    assert times == [k * scenario.step_ns for k in range(scenario.n_steps + 1)]  # t0 = zero: integer ns grid
+    schema, message = first
+    assert schema["properties"]["wheel_1_Fz"]["description"].startswith("wheel[1].Fz [N]")
+    assert message["wheel_1_Fz"] == pytest.approx(115e3)
+
+
+def test_cli_run_inspect_plot(tmp_path, built_fmus, capsys):
+    log = tmp_path / "cli.mcap"
+    assert main(["run", "--stop-time", "0.01", "--out", str(log), "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert "run finished: 100 steps" in out and f"log: {log}" in out
+    assert main(["inspect", str(log)]) == 0
+    text = capsys.readouterr().out
+    assert "/cosim/fmu/vehicle/outputs  101 messages" in text and "t0_ns" in text
+    png = tmp_path / "f.png"
+    assert main(["plot", str(log), "wheel_rail.wheel[1].Fz", "vehicle.wheel[1].z", "--out", str(png)]) == 0
+    assert png.stat().st_size > 10_000
+    assert main(["plot", str(log), "wheel_rail.wheel[9].Fz"]) == 2
+
+
+def test_default_run_in_a_fresh_process_writes_under_logs(tmp_path, built_fmus):
+    proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", "--stop-time", "0.005", "--no-progress"],
+                          cwd=tmp_path, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert list((tmp_path / "logs").glob("default_*.mcap"))
+
+
+def test_verify_passes_at_the_default_step(built_fmus):
+    result = verify(load_scenario())
+    assert result.max_force_error < 0.01  # issue requirement: within 1 % of the static load
+    assert result.rms_force_error < 1e-3
+    assert result.max_iterations <= 5
+    assert np.min(result.reference_forces[:, 0]) < 113e3  # the dip is really excited
+
+
+def test_first_order_hold_is_second_order_and_hold_first_order(built_fmus):
+    """Halving the step divides the error by ~4 with linear input interpolation, by ~2 with hold."""
+    def error(h, mode):
+        overrides = [f"simulation.step={h}"] + [f'fmus.{n}.parameters.input_interpolation="{mode}"'
+                                                 for n in ("vehicle", "track")]
+        return verify(load_scenario(stop_time=0.14, overrides=overrides)).rms_force_error
+
+    lin = error(1e-4, "linear") / error(5e-5, "linear")
+    hold = error(1e-4, "hold") / error(5e-5, "hold")
+    assert 3.0 < lin < 5.0
+    assert 1.5 < hold < 2.6
+
+
+def test_jacobi_is_unstable_where_implicit_is_within_one_percent(built_fmus):
+    scenario = load_scenario(stop_time=0.05, overrides=['coupling.algorithm="jacobi"', "log.enabled=false"])
+    memory = MemoryObserver()
+    run_scenario(scenario, [memory])
+    F = memory.series("wheel_rail", "wheel[1].Fz")
+    assert np.max(np.abs(F - 115e3)) > 0.05 * 115e3
