@@ -82,6 +82,9 @@ def describe_wheelset_mode(fe: WheelsetFE, q: np.ndarray, f: float, offset: int 
         return f"rigid body: {kind}"
     rings = [local[t[0]] for t in fe.ring_dofs]
     if dominant == "lateral":
+        ya = local[fe.y_axle]
+        if max(abs(r - ya) for r in rings) < 0.2 * max(abs(r) for r in rings):
+            return f"lateral translation of the wheelset (rims moving with the axle), {100 * shares['lateral']:.0f} % KE"
         phase = "in phase (axle moving against them)" if rings[0] * rings[1] > 0 else "in opposition (axle still)"
         return f"zero-nodal-diameter wheel mode: rims translating axially {phase}, {100 * shares['lateral']:.0f} % KE"
     if dominant == "torsion":
