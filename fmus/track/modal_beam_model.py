@@ -362,6 +362,18 @@ class ModalBeamTrack:
                       "corr_rate": (self.correction(x1, F1) - self.correction(x0, F0)) / h}
 
     # ----------------------------------------------------------------- frequency domain
+    def _banded_order(self) -> tuple[np.ndarray, int]:
+        """A DOF permutation making K, C, M banded (support DOFs next to their rail node) and its half-bandwidth."""
+        nr = self.mesh.n_dof
+        A = (np.abs(self.K) + np.abs(self.C) + np.abs(self.M)) > 0
+        key = np.arange(self.K.shape[0], dtype=float)
+        for q in range(nr, self.K.shape[0]):  # an extra DOF goes right after the rail w DOF it couples to
+            linked = np.nonzero(A[q, :nr])[0]
+            key[q] = (linked.min() + 1.5) if len(linked) else key[q]
+        perm = np.argsort(key, kind="stable")
+        rows, cols = np.nonzero(A[np.ix_(perm, perm)])
+        return perm, int(np.max(np.abs(rows - cols)))
+
     def receptance(self, x: float, freqs: np.ndarray, method: str = "full") -> np.ndarray:
         """Direct point receptance (m/N, complex) of one rail at x, frozen load position.
 
@@ -376,16 +388,21 @@ class ModalBeamTrack:
         gcc = self.mesh.internal_compliance([x])[0]
         H = np.zeros(len(freqs), complex)
         if method == "full":
-            from scipy.sparse import csc_matrix
-            from scipy.sparse.linalg import splu
+            from scipy.linalg import solve_banded
 
             f = np.zeros(self.K.shape[0])
             f[dofs[0]] = N[0]
-            Ks, Cs, Ms = (csc_matrix(A) for A in (self.K, self.C, self.M))
+            perm, bw = self._banded_order()
+            fp = f[perm].astype(complex)
+            Kp, Cp, Mp = (A[np.ix_(perm, perm)] for A in (self.K, self.C, self.M))
+            n = len(perm)
+            rows, cols = np.nonzero(np.abs(Kp) + np.abs(Cp) + np.abs(Mp))
             for k, fr in enumerate(freqs):
                 w = 2 * math.pi * fr
-                u = splu((Ks + 1j * w * Cs - w * w * Ms).tocsc()).solve(f.astype(complex))
-                H[k] = f @ u + gcc
+                D = Kp[rows, cols] + 1j * w * Cp[rows, cols] - w * w * Mp[rows, cols]
+                ab = np.zeros((2 * bw + 1, n), complex)
+                ab[bw + rows - cols, cols] = D
+                H[k] = fp @ solve_banded((bw, bw), ab, fp) + gcc
         elif method == "modal":
             phi, _ = self.mode_values([x])
             phi = phi[0]
