@@ -10,9 +10,11 @@ Calibration (defaults): per-rail-seat set T1 of the reference sheet (pad 300 MN/
 159 MN/m, half-sleeper 150 kg, pad 50 kN s/m, ballast 60 kN s/m) scaled by the effective number of
 seats n_eff = K_static / k_seat so that the static stiffness over a sleeper is 2.03e8 N/m (source
 paper). Effective rail mass 1.5 m'/beta, the low-frequency mass of an infinite Winkler beam
-(dynamic stiffness 2k/beta (1 - w^2 m'/k)^(3/4)). alpha = 0.025 from a static discretely supported
-Euler-Bernoulli beam (EI 6.38e6 N m^2, seats 104 MN/m every 0.6 m), whose stiffness at mid-span is
-2.5 % below that over a sleeper.
+(dynamic stiffness 2k/beta (1 - w^2 m'/k)^(3/4)). alpha = 0.0846 from the static stiffness of the
+discrete_beam track with the same per-seat set (Timoshenko UIC60 rail, kGA 2.5e8 N, seats 104 MN/m
+every 0.6 m; fmus/track/discrete_beam_model.py): 1.857e8 N/m at mid-span, 8.46 % below the
+2.029e8 N/m over a sleeper (an Euler-Bernoulli rail gives only 2.5 %: the rail's shear deflection
+over the span makes most of the difference).
 """
 from __future__ import annotations
 
@@ -39,7 +41,7 @@ def lumped_periodic_parameters() -> dict[str, float]:
         "pad_damping_N_s_per_m": 50e3 * n_eff,
         "ballast_stiffness_N_per_m": seat_ballast * n_eff,
         "ballast_damping_N_s_per_m": 60e3 * n_eff,
-        "stiffness_variation": 0.025,
+        "stiffness_variation": 0.0846,
         "sleeper_spacing_m": 0.6,
         "first_sleeper_x_m": 0.0,
         "max_internal_step_s": 1e-4,
