@@ -32,6 +32,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
+import os
 import sys
 from abc import abstractmethod
 from pathlib import Path
@@ -54,7 +55,13 @@ INTERPOLATION_MODES = ("linear", "hold")
 
 
 def balance_pythonfmu_module_dict(module_name: str) -> None:
-    """Add the reference that pythonfmu 0.7.0 will wrongly release from ``module_name``'s dict."""
+    """Add the reference that pythonfmu 0.7.0 will wrongly release from ``module_name``'s dict.
+
+    RAILCOSIM_UNBALANCED_PYTHONFMU=1 turns the balance off, only to reproduce the crash
+    (benchmarks/exit_stress.py).
+    """
+    if os.environ.get("RAILCOSIM_UNBALANCED_PYTHONFMU") == "1":
+        return
     module = sys.modules.get(module_name)
     if module is not None:
         _BALANCING_REFERENCES.append(module.__dict__)

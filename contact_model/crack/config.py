@@ -27,9 +27,9 @@ _SCHEMA: dict[str, dict[str, tuple[object, type, str, str]]] = {
         "angle_deg": (25.0, float, "angle", "inclination of the crack to the running surface"),
         "mu_faces": (0.0, float, "nonnegative", "Coulomb friction between the crack faces (mu_s)"),
         "gap_mouth_um": (15.0, float, "nonnegative", "unloaded face gap at the mouth in the 'gap' variant (linear to 0 at the tip)"),
-        "tip_size_mm": (0.04, float, "positive", "element size at the crack tip"),
+        "tip_size_mm": (0.01, float, "positive", "element size at the crack tip"),
         "face_size_mm": (0.25, float, "positive", "element size along the crack faces"),
-        "sif_fit_radius_mm": (1.0, float, "positive", "face pairs within this distance of the tip enter the K regression"),
+        "sif_fit_radius_mm": (2.0, float, "positive", "face pairs with 5 tip sizes < r <= this distance from the tip enter the K regression"),
     },
     "wheel": {
         "radius_mm": (420.0, float, "positive", "wheel (cylinder) radius"),
@@ -73,9 +73,9 @@ class CrackConfig:
     crack_angle: float = math.radians(25.0)
     mu_faces: float = 0.0
     gap_mouth: float = 15e-6
-    tip_size: float = 0.04e-3
+    tip_size: float = 0.01e-3
     face_size: float = 0.25e-3
-    sif_fit_radius: float = 1.0e-3
+    sif_fit_radius: float = 2.0e-3
     wheel_radius: float = 0.42
     hub_radius: float = 0.09
     load: float = 9e6
@@ -94,6 +94,11 @@ class CrackConfig:
     def node_spacing(self) -> float:
         """Spacing of P2 surface nodes along the contact path (m)."""
         return 0.5 * self.surface_size
+
+    @property
+    def sif_fit_inner(self) -> float:
+        """Inner radius of the K regression (m): 5 tip-element sizes."""
+        return 5.0 * self.tip_size
 
     @property
     def positions(self) -> "list[float]":
@@ -131,6 +136,8 @@ class CrackConfig:
             problems.append("crack.tip_size_mm must not exceed crack.face_size_mm")
         if self.hub_radius >= 0.8 * self.wheel_radius:
             problems.append("wheel.hub_radius_mm must be well below wheel.radius_mm")
+        if self.sif_fit_radius <= 10 * self.tip_size:
+            problems.append("crack.sif_fit_radius_mm must exceed 10 crack.tip_size_mm (the fit starts at 5)")
         if self.sif_fit_radius > 0.5 * self.crack_length:
             problems.append("crack.sif_fit_radius_mm must not exceed half the crack length")
         if problems:

@@ -150,7 +150,7 @@ def roll(models: Models, variant: str | None, progress: Callable[[int], None] | 
     g_crack = crack_gap(cfg, variant, rail.crack_s) if variant else np.zeros(0)
     mu_faces = cfg.mu_faces if variant else 0.0
     if variant:
-        sel_fit, L_fit = sif.fit_matrix(rail.crack_r, cfg.sif_fit_radius)
+        sel_fit, L_fit = sif.fit_matrix(rail.crack_r, cfg.sif_fit_radius, cfg.sif_fit_inner)
         k_scale = cfg.E / (1 - cfg.nu ** 2) / 8.0 * math.sqrt(2 * math.pi)
     n_pos = len(xs)
     out = {k: np.zeros((n_pos, ns)) for k in ("p", "q", "dv")}

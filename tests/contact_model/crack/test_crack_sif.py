@@ -1,11 +1,14 @@
 """Stress intensity factors from the displacement-correlation regression on the seam mesh.
 
+The regression on regular P2 elements converges like √(tip element size); the tip sizes here (0.01 and
+0.005 mm) are those at which it is inside 1 %.
+
 Independent references: (1) edge crack in a semi-infinite plate under remote tension,
 K_I = 1.1215 σ√(πa) (Tada, Paris & Irwin, The Stress Analysis of Cracks Handbook, 2.10), multiplied by
 the finite-width ratio F(a/W)/F(0) of Tada's polynomial F = 1.12 − 0.231(a/W) + 10.55(a/W)² − 21.72(a/W)³
 + 30.39(a/W)⁴ (a/W = 0.025 here: +0.04 %); (2) slanted centre crack of half-length a in an infinite
 plate under uniaxial tension σ at angle β to the crack, K_I = σ√(πa) sin²β, K_II = σ√(πa) sinβ cosβ
-(plate 50× the crack length, finite-size effect < 0.1 %).
+(plate 20× the crack length; Feddersen's width factor √sec(πa/W) = 1.0015 is applied).
 """
 
 import dataclasses
@@ -50,7 +53,7 @@ def test_edge_crack_under_remote_tension():
     a, W = 5e-3, 200e-3
     cfg = CrackConfig().with_(crack_length=a, crack_angle=math.pi / 2, prism_depth=W, prism_length=0.4,
                               surface_size=1e-3, step=0.5e-3, x_start=0.0, x_end=0.0, contact_halfwidth=3e-3,
-                              sif_fit_radius=0.5e-3)
+                              tip_size=0.01e-3, face_size=0.1e-3, sif_fit_radius=2e-3)
     _, rail = geometry.mesh_rail(cfg)
     model = fe.assemble(rail.mesh, E, NU, np.zeros(0, dtype=np.int64))
     p = rail.mesh.p
@@ -61,7 +64,7 @@ def test_edge_crack_under_remote_tension():
          + traction_load(model, boundary_facets(model, lambda x: np.isclose(x[0], rail.x_left)), (-SIGMA, 0.0)))
     u = fe.factorise(model).solve(F)
     r, du_n, du_t = face_jumps(model, rail, u)
-    KI, KII = sif.stress_intensity(r, du_n, du_t, E, NU, cfg.sif_fit_radius)
+    KI, KII = sif.stress_intensity(r, du_n, du_t, E, NU, cfg.sif_fit_radius, cfg.sif_fit_inner)
     aw = a / W
     F_w = (1.12 - 0.231 * aw + 10.55 * aw ** 2 - 21.72 * aw ** 3 + 30.39 * aw ** 4) / 1.12
     K_ref = 1.1215 * SIGMA * math.sqrt(math.pi * a) * F_w
@@ -112,8 +115,9 @@ def centre_crack_mesh(half, theta, plate, tip_size, face_size):
 
 
 def test_slanted_centre_crack_under_uniaxial_tension():
-    half, theta, plate = 2e-3, math.radians(25.0), 100e-3
-    rail = centre_crack_mesh(half, theta, plate, tip_size=0.02e-3, face_size=0.1e-3)
+    half, theta, plate = 5e-3, math.radians(25.0), 100e-3
+    tip = 0.005e-3
+    rail = centre_crack_mesh(half, theta, plate, tip_size=tip, face_size=0.1e-3)
     model = fe.assemble(rail.mesh, E, NU, np.zeros(0, dtype=np.int64))
     p = rail.mesh.p
     bl = int(np.argmin(np.hypot(p[0] + plate, p[1] + plate)))
@@ -123,9 +127,9 @@ def test_slanted_centre_crack_under_uniaxial_tension():
          + traction_load(model, boundary_facets(model, lambda x: np.isclose(x[1], -plate)), (0.0, -SIGMA)))
     u = fe.factorise(model).solve(F)
     r, du_n, du_t = face_jumps(model, rail, u)
-    KI, KII = sif.stress_intensity(r, du_n, du_t, E, NU, 0.25 * half)
+    KI, KII = sif.stress_intensity(r, du_n, du_t, E, NU, 0.4 * half, 5 * tip)
     beta = math.pi / 2 - theta  # load (z) to crack angle
-    K0 = SIGMA * math.sqrt(math.pi * half)
+    K0 = SIGMA * math.sqrt(math.pi * half) * math.sqrt(1 / math.cos(math.pi * half / (2 * plate)))  # Feddersen
     KI_ref, KII_ref = K0 * math.sin(beta) ** 2, K0 * math.sin(beta) * math.cos(beta)
     print(f"slanted crack: K_I err {KI / KI_ref - 1:+.4%}, K_II err {KII / KII_ref - 1:+.4%}")
     assert KI == pytest.approx(KI_ref, rel=0.01)
@@ -134,4 +138,4 @@ def test_slanted_centre_crack_under_uniaxial_tension():
 
 def test_too_few_pairs_is_a_clear_error():
     with pytest.raises(ValueError, match="sif_fit_radius_mm"):
-        sif.fit_matrix(np.array([1e-4, 2e-4, 3e-4]), 1e-3)
+        sif.fit_matrix(np.array([1e-4, 2e-4, 3e-4]), 1e-3, 0.5e-4)

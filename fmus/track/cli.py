@@ -1,0 +1,101 @@
+"""Command-line front ends of the track receptance tools (wired into ``railcosim`` by orchestrator/cli.py).
+
+``railcosim receptance TRACK [--position sleeper|midspan] [--fmin HZ --fmax HZ] [--out FILE.png|FILE.csv]``
+prints ``static_stiffness=<N/m>`` and one ``<label> <value> Hz`` line per resonance.
+
+``railcosim fit-lumped [--to discrete_beam] [--out FILE.toml]`` fits the lumped_periodic parameters
+to the receptance of another track model and prints them as a scenario [fmus.track.parameters] table.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def _overrides(items) -> dict[str, float]:
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise ValueError(f"--set {item!r}: expected NAME=VALUE")
+        name, value = item.split("=", 1)
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise ValueError(f"--set {item!r}: {value!r} is not a number") from None
+    return out
+
+
+def add_receptance_arguments(parser: argparse.ArgumentParser) -> None:
+    from fmus.track.receptance import POSITIONS, TRACK_MODELS
+
+    parser.add_argument("track", choices=TRACK_MODELS, help="track model")
+    parser.add_argument("--position", choices=POSITIONS, default="sleeper",
+                        help="load position: over the sleeper nearest the middle of the rail, or mid-span (default sleeper)")
+    parser.add_argument("--fmin", type=float, default=10.0, metavar="HZ", help="lowest frequency (default 10 Hz)")
+    parser.add_argument("--fmax", type=float, default=2000.0, metavar="HZ", help="highest frequency (default 2000 Hz)")
+    parser.add_argument("--points", type=int, default=600, help="log-spaced frequencies (default 600)")
+    parser.add_argument("--method", choices=("full", "modal"), default="full",
+                        help="beam models: full FE solve (default) or the retained modes plus residual flexibility")
+    parser.add_argument("--set", dest="params", action="append", default=[], metavar="NAME=VALUE",
+                        help="override a track parameter, e.g. pad_stiffness_N_per_m=5e8 (repeatable)")
+    parser.add_argument("--out", metavar="FILE", help="write the curve: .png (plot) or .csv (|alpha| and phase)")
+
+
+def run_receptance(args) -> int:
+    from fmus.track.receptance import compute_receptance, plot_png, write_csv
+
+    out = getattr(args, "out", None)
+    if out is not None and Path(out).suffix.lower() not in (".png", ".csv"):
+        print(f"error: --out {out}: expected a .png or .csv file", file=sys.stderr)
+        return 2
+    try:
+        result = compute_receptance(args.track, getattr(args, "position", "sleeper"), getattr(args, "fmin", 10.0),
+                                    getattr(args, "fmax", 2000.0), getattr(args, "points", 600),
+                                    getattr(args, "method", "full"), _overrides(getattr(args, "params", None)))
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(f"# {result.track} point receptance at {result.position} (x = {result.x:g} m), "
+          f"{result.freqs[0]:g}-{result.freqs[-1]:g} Hz")
+    print(f"static_stiffness={result.static_stiffness:.6g}")
+    for label, f in result.resonances:
+        print(f"{label} {f:.1f} Hz")
+    if result.pinned_pinned_closed_form is not None:
+        print(f"# pinned-pinned closed form (simply supported Timoshenko span l_s): {result.pinned_pinned_closed_form:.1f} Hz")
+    if out is not None:
+        Path(out).parent.mkdir(parents=True, exist_ok=True)
+        (plot_png if Path(out).suffix.lower() == ".png" else write_csv)(out, [result])
+        print(f"# written {out}")
+    return 0
+
+
+def add_fit_arguments(parser: argparse.ArgumentParser) -> None:
+    from fmus.track.receptance import TRACK_MODELS
+
+    parser.add_argument("--to", dest="target", choices=[t for t in TRACK_MODELS if t != "lumped_periodic"],
+                        default="discrete_beam", help="model whose receptance is fitted (default discrete_beam)")
+    parser.add_argument("--fmin", type=float, default=20.0, metavar="HZ", help="fit band low end (default 20 Hz)")
+    parser.add_argument("--fmax", type=float, default=1500.0, metavar="HZ", help="fit band high end (default 1500 Hz)")
+    parser.add_argument("--set", dest="params", action="append", default=[], metavar="NAME=VALUE",
+                        help="override a parameter of the target model (repeatable)")
+    parser.add_argument("--out", metavar="FILE.toml", help="also write the fitted table to this TOML file")
+
+
+def run_fit(args) -> int:
+    from fmus.track.receptance import fit_lumped, lumped_fit_toml
+
+    try:
+        fit = fit_lumped(getattr(args, "target", "discrete_beam"), getattr(args, "fmin", 20.0),
+                         getattr(args, "fmax", 1500.0), overrides=_overrides(getattr(args, "params", None)))
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    text = lumped_fit_toml(fit)
+    print(text, end="")
+    out = getattr(args, "out", None)
+    if out is not None:
+        Path(out).parent.mkdir(parents=True, exist_ok=True)
+        Path(out).write_text(text)
+        print(f"# written {out}")
+    return 0
