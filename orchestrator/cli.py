@@ -126,10 +126,29 @@ def cmd_plot(args) -> int:
     return 0
 
 
-def cmd_crack(args) -> int:
-    from contact_model.crack import cli as crack_cli
+# Subcommands whose implementation lives with its physics: (name, module, add-arguments, run, help)
+FEATURE_COMMANDS = (
+    ("crack", "contact_model.crack.cli", "add_arguments", "run",
+     "Part I: quasi-static rolling over the cracked rail: dz(x), K_I(x), K_II(x)"),
+    ("modes", "fmus.vehicle.cli", "add_arguments", "run", "natural frequencies and mode shapes of a vehicle model"),
+    ("receptance", "fmus.track.cli", "add_receptance_arguments", "run_receptance",
+     "point receptance, static stiffness and resonances of a track model"),
+    ("fit-lumped", "fmus.track.cli", "add_fit_arguments", "run_fit",
+     "fit the lumped_periodic track to the receptance of another track model"),
+)
 
-    return crack_cli.run(args)
+
+def _add_feature_commands(sub) -> None:
+    import importlib
+    import importlib.util
+
+    for name, module_name, add, run, text in FEATURE_COMMANDS:
+        if importlib.util.find_spec(module_name) is None:
+            continue  # that part of the product is not installed in this tree
+        module = importlib.import_module(module_name)
+        p = sub.add_parser(name, help=text)
+        getattr(module, add)(p)
+        p.set_defaults(func=getattr(module, run))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -169,14 +188,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="PNG file (default: next to the log)")
     p.set_defaults(func=cmd_plot)
 
-    try:
-        from contact_model.crack import cli as crack_cli
-    except ImportError:
-        crack_cli = None
-    if crack_cli is not None:
-        p = sub.add_parser("crack", help="Part I: quasi-static rolling over the cracked rail: dz(x), K_I, K_II(x)")
-        crack_cli.add_arguments(p)
-        p.set_defaults(func=cmd_crack)
+    _add_feature_commands(sub)
     return parser
 
 
