@@ -278,12 +278,13 @@ def fit_lumped(target: str = "discrete_beam", fmin: float = 20.0, fmax: float = 
 
 
 def lumped_fit_toml(fit: LumpedFit) -> str:
-    """The fitted parameters as a scenario TOML [fmus.track.parameters] table (with fmu = lumped_periodic)."""
+    """The fitted parameters as a scenario TOML [fmus.track.parameters] table (for fmu = "lumped_periodic")."""
     lines = [f"# lumped_periodic fitted to the {fit.target} receptance over {fit.fmin:g}-{fit.fmax:g} Hz at sleeper "
              f"and mid-span (least squares on ln|alpha|): rms error {fit.rms_db:.2f} dB;",
              f"# stiffness_variation from the {fit.target} static stiffness ratio mid-span/sleeper = "
              f"{fit.static_ratio_target:.5f}",
-             "[fmus.track]", 'fmu = "lumped_periodic"', "[fmus.track.parameters]"]
+             '# for [fmus.track] fmu = "lumped_periodic"', "[fmus.track.parameters]"]
     for k, v in fit.parameters.items():
-        lines.append(f"{k} = {v:.6g}")
+        text = f"{v:.6g}"
+        lines.append(f"{k} = {text if any(c in text for c in '.en') else text + '.0'}")
     return "\n".join(lines) + "\n"
