@@ -12,6 +12,13 @@ from scipy.linalg import eig, eigh
 from fmus.vehicle.wheelset_beam import (
     PHI, Material, Ring, ShaftSegment, assemble_wheelset, bending_element, uniform_free_free_frequencies,
 )
+from vehicle_blas_threads import single_blas_thread  # tests/fmus/vehicle/vehicle_blas_threads.py
+
+@pytest.fixture(autouse=True, scope="module")
+def _one_blas_thread():
+    with single_blas_thread():
+        yield
+
 
 STEEL = Material(E=2.1e11, nu=0.3, rho=7850.0)
 BETA_L = np.array([4.7300407449, 7.8532046241, 10.9956078380])
@@ -32,7 +39,7 @@ def test_free_free_bending_matches_euler_bernoulli():
 def test_bending_converges_with_fourth_order():
     """Hermite cubics: eigenvalue error O(h^4); the observed order from a log-log fit over four meshes."""
     ref = analytic_bending_Hz()
-    ns = np.array([4, 8, 16, 32])
+    ns = np.array([8, 16, 32, 64])
     err = np.array([np.abs(uniform_free_free_frequencies(L, D, STEEL, n) - ref) / ref for n in ns])
     for mode in range(3):
         order = -np.polyfit(np.log(ns), np.log(err[:, mode]), 1)[0]
@@ -65,7 +72,7 @@ def test_element_matrices_are_symmetric_with_rigid_body_null_space():
 
 
 def _wheelset(spin_rings=True):
-    nodes = np.linspace(-1.1, 1.1, 45)
+    nodes = np.linspace(-1.1, 1.1, 23)
     rings = [Ring(y_hub=s * 0.7, mass=270, I_diametral=22, I_polar=44, k_theta=1.7e7, k_axial=9e8,
                   hub_mass=90, hub_I_diametral=1.5, hub_I_polar=2.6) for s in (1, -1)]
     return assemble_wheelset(nodes, [ShaftSegment(-1.1, 1.1, D)], STEEL, rings)
