@@ -1,0 +1,64 @@
+"""``railcosim modes vehicle`` (fmus.vehicle.cli) called through its argparse interface.
+
+References: the lines must carry the frequencies computed by fmus.vehicle.modes (itself checked in
+test_flexible_bogie.py against the paper's ranges) and the rigid bogie's frequencies from an
+independent eigen-solve of rigid_bogie_system; PNGs are written on request.
+"""
+import argparse
+import re
+
+import numpy as np
+import pytest
+from scipy.linalg import eigh
+
+from fmus.vehicle import cli
+from vehicle_blas_threads import single_blas_thread  # tests/fmus/vehicle/vehicle_blas_threads.py
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _one_blas_thread():
+    with single_blas_thread():
+        yield
+
+
+def parse(*argv):
+    parser = argparse.ArgumentParser()
+    cli.add_arguments(parser)
+    return parser.parse_args(list(argv))
+
+
+def hz_lines(text):
+    """(frequency, line) of every mode line '<index> <value> Hz  <description>'."""
+    return [(float(m.group(1)), line) for line in text.splitlines() if (m := re.match(r"\s+\d+\s+(\d+\.\d+) Hz\s+\S", line))]
+
+
+def test_flexible_bogie_modes_listed_with_descriptions(capsys):
+    assert cli.run(parse("--max-frequency", "400")) == 0
+    lines = hz_lines(capsys.readouterr().out)
+    freqs = [f for f, _ in lines]
+    assert max(freqs) <= 400 and len(freqs) > 20
+    assert any("one-nodal-diameter" in line and 80 <= f <= 100 for f, line in lines)
+    assert any("zero-nodal-diameter" in line and 230 <= f <= 350 for f, line in lines)
+    assert any("torsion" in line for _, line in lines)
+
+
+def test_rigid_bogie_modes_match_an_independent_eigen_solve(capsys):
+    from fmus.vehicle.rigid_bogie_model import freight_bogie_rigid_parameters, rigid_bogie_system
+
+    assert cli.run(parse("--model", "rigid_bogie")) == 0
+    freqs = sorted(f for f, _ in hz_lines(capsys.readouterr().out))
+    s = rigid_bogie_system(freight_bogie_rigid_parameters())
+    free = np.sqrt(np.maximum(eigh(s.K, s.M, eigvals_only=True), 0)) / (2 * np.pi)
+    # supported: wheels pinned -> the frame alone on primary + secondary springs (3 DOF)
+    from scipy.linalg import null_space
+    N = null_space(s.W)
+    sup = np.sqrt(np.maximum(eigh(N.T @ s.K @ N, N.T @ s.M @ N, eigvals_only=True), 0)) / (2 * np.pi)
+    np.testing.assert_allclose(freqs, np.sort(np.concatenate([free, sup])), atol=0.006)
+
+
+def test_plots_and_bad_parameter(tmp_path, capsys):
+    assert cli.run(parse("--max-frequency", "50", "--plot", str(tmp_path), "--parameter-set", "manchester")) == 0
+    pngs = list(tmp_path.glob("*.png"))
+    assert len(pngs) == len(hz_lines(capsys.readouterr().out)) > 0
+    assert cli.run(parse("--set", "no_such_parameter=1")) == 2
+    assert "unknown flexible_bogie parameter" in capsys.readouterr().out
