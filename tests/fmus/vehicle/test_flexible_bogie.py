@@ -229,3 +229,27 @@ def test_parameter_sets_and_overrides():
     assert worn.omega_s == pytest.approx(-(60 / 3.6) / 0.42)
     with pytest.raises(ValueError, match="parameter_set"):
         resolve_parameters({"parameter_set": "nonsense"})
+
+
+def test_steps_are_exact_for_inputs_linear_in_time(model):
+    """First-order-hold steps at 2e-4 s and 1e-5 s agree for a ramp input, and both agree with an
+    independent adaptive solve (scipy DOP853, rtol 1e-10) of model.derivative."""
+    from scipy.integrate import solve_ivp
+
+    def F(t):
+        return np.concatenate([115e3 + 2e6 * t * np.array([1, 0.5, -0.3, 0.8]), 1e5 * t * np.ones(12)])
+
+    T = 0.01
+    finals = []
+    for h in (2e-4, 1e-5):
+        m = FlexibleBogie(parameter_set("default"))
+        n = int(round(T / h))
+        for k in range(n):
+            m.advance(k * h, h, F(k * h), F((k + 1) * h))
+        finals.append(m.outputs(T, m.state["x"])["z"])
+    ref = solve_ivp(lambda t, x: model.derivative(t, x, F(t)), (0, T), np.zeros(2 * model.n_coordinates),
+                    method="DOP853", rtol=1e-10, atol=1e-16)
+    z_ref = model.outputs(T, ref.y[:, -1])["z"]
+    scale = np.abs(z_ref).max()
+    assert np.abs(finals[0] - finals[1]).max() < 1e-9 * scale
+    assert np.abs(finals[0] - z_ref).max() < 1e-6 * scale
