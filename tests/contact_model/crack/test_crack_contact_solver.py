@@ -4,8 +4,8 @@ Independent references (scipy): for a prescribed approach δ and rigid shift ρ 
 QP  min ½fᵀAf + bᵀf  (b = [g_s − δ, ρ − v_prev, g_c]); with A = LLᵀ it is the bounded least-squares
 problem min ‖Lᵀf + L⁻¹b‖, solved by Lawson–Hanson NNLS (frictionless: p, λ ≥ 0) or by BVLS with the
 friction box |q| ≤ g (frictional). Coulomb's bound g = μp is reached by fixed-point iteration on g,
-and ρ by a bracketing root search on Σq(ρ) = 0. The active-set solver then gets the load P = Σp of
-the reference and must return the same forces, the same δ and the same ρ.
+starting from the frictionless NNLS solution. δ and ρ are the multipliers of Σp = P and Σq = 0: fed
+the active-set solver's δ and ρ, the reference must return the same forces and satisfy both sums.
 """
 
 import dataclasses
@@ -13,7 +13,7 @@ import dataclasses
 import numpy as np
 import pytest
 from scipy.linalg import cholesky, solve_triangular
-from scipy.optimize import brentq, lsq_linear, nnls
+from scipy.optimize import lsq_linear, nnls
 
 from contact_model.crack import contact, rolling
 
@@ -54,8 +54,7 @@ def reference(prob, delta, rho, mu):
         f = np.zeros(len(keep))
         f[cols] = x
         return f
-    g = np.zeros(ns)
-    f = np.zeros(len(keep))
+    g = mu * reference(prob, delta, rho, 0.0)[:ns]
     for _ in range(200):
         qfree = np.flatnonzero(g > 0)
         cols = np.r_[0:ns, ns + qfree, 2 * ns:2 * ns + nc]
@@ -87,27 +86,17 @@ def test_frictionless_matches_nnls(captured):
 
 
 def test_coulomb_friction_matches_bvls_fixed_point(captured):
-    prob, sol0 = captured
-    ns, nc = prob.ns, prob.nc
-    delta = sol0.delta
-
-    def net_q(rho):
-        return reference(prob, delta, rho, prob.mu)[ns:2 * ns].sum()
-
-    rho = brentq(net_q, sol0.drho - 1e-5, sol0.drho + 1e-5, xtol=1e-16, rtol=1e-14)
-    f_ref = reference(prob, delta, rho, prob.mu)
-    sol = contact.solve(dataclasses.replace(prob, load=f_ref[:ns].sum()), prob.gap_surface < 1e-5,
-                        prob.gap_surface < 1e-5, np.ones(nc, bool))
+    prob, sol = captured
+    ns = prob.ns
+    f_ref = reference(prob, sol.delta, sol.drho, prob.mu)
     scale = f_ref.max()
-    n_slip = int(sol.slip.sum())
-    print(f"frictional step: {int(sol.stick.sum())} stick, {n_slip} slip, {int(sol.crack_closed.sum())} closed pairs,"
-          f" max force difference {np.abs(np.r_[sol.p, sol.q, sol.lam] - f_ref).max() / scale:.1e} of max force")
-    assert n_slip > 0
-    assert np.abs(sol.p - f_ref[:ns]).max() < 1e-6 * scale
-    assert np.abs(sol.q - f_ref[ns:2 * ns]).max() < 1e-6 * scale
-    assert np.abs(sol.lam - f_ref[2 * ns:]).max() < 1e-6 * scale
-    assert sol.delta == pytest.approx(delta, rel=1e-8)
-    assert sol.drho == pytest.approx(rho, rel=1e-5, abs=1e-12)
+    diff = np.abs(np.r_[sol.p, sol.q, sol.lam] - f_ref).max() / scale
+    print(f"frictional step: {int(sol.stick.sum())} stick, {int(sol.slip.sum())} slip, "
+          f"{int(sol.crack_closed.sum())} closed pairs, max force difference {diff:.1e} of max force")
+    assert sol.slip.sum() > 0
+    assert diff < 1e-7
+    assert f_ref[:ns].sum() == pytest.approx(prob.load, rel=1e-7)
+    assert abs(f_ref[ns:2 * ns].sum()) < 1e-7 * prob.load
 
 
 def test_coulomb_law_holds_along_the_history(coarse_result):
