@@ -109,3 +109,21 @@ def test_free_spinning_wheelset_nutates_at_Ip_over_Id_times_spin():
     w0 = np.sort(np.sqrt(np.abs(eigh(fe.K, fe.M, eigvals_only=True))))[7]
     near = np.sort(np.abs(lam.imag[np.abs(np.abs(lam.imag) - w0) < 0.2 * w0]))
     assert near[-1] - near[0] > 1e-3 * w0
+
+
+def test_gyroscopic_moment_sign_follows_euler_equation():
+    """Euler: H = I_p omega_s e_axis with e_axis = e_y + theta x e_y; a roll rate r about +x turns it at
+    dH/dt = r e_x x H = I_p omega_s r e_z, so the yaw equation reads I_d theta_z'' + I_p omega_s theta_x' = M_z
+    (and the roll equation I_d theta_x'' - I_p omega_s theta_z' = M_x) for the whole wheelset."""
+    fe = _wheelset()
+    omega_s, r = -36.2, 0.01
+    roll, yaw, spin = np.zeros(fe.n), np.zeros(fe.n), np.zeros(fe.n)
+    for j, y in enumerate(fe.nodes):
+        roll[fe.node_dof(j, 2)], roll[fe.node_dof(j, 3)] = y, 1.0  # theta_x = uz' = 1, uz = y
+        yaw[fe.node_dof(j, 0)], yaw[fe.node_dof(j, 1)] = -y, -1.0  # theta_z = -ux' = 1, ux = -y
+        spin[fe.node_dof(j, PHI)] = 1.0
+    for _, itx, itz in fe.ring_dofs:
+        roll[itx], yaw[itz] = 1.0, 1.0
+    I_p = spin @ fe.M @ spin
+    assert yaw @ (omega_s * fe.G1) @ (r * roll) == pytest.approx(I_p * omega_s * r, rel=1e-12)
+    assert roll @ (omega_s * fe.G1) @ (r * yaw) == pytest.approx(-I_p * omega_s * r, rel=1e-12)
