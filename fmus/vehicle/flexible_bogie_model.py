@@ -131,6 +131,7 @@ def _default_set() -> dict[str, float]:
         "axle_max_element_length_m": 0.05,  # FE mesh of the axle (converged to <0.01 % below 1 kHz)
         "static_correction": 1.0,  # 1 = add residual-flexibility vectors for the contact loads
         "rotary_inertia": 1.0,  # 1 = Rayleigh beam (cross-section rotary inertia), 0 = pure Euler-Bernoulli
+        "shear_deformation": 0.0,  # 1 = Timoshenko axle elements (shear + rotary inertia); 0 = as the paper
         "rotating_damping": 1.0,  # 1 = circulatory terms of Kelvin-Voigt damping in the spinning wheelsets
     }
 
@@ -232,7 +233,7 @@ def wheelset_fe(p: dict[str, float], with_axleboxes: bool = True) -> WheelsetFE:
         jj = [int(np.argmin(np.abs(nodes - s * lay.journal_y))) for s in (1.0, -1.0)]
         extra = {j: p["axlebox_mass_kg"] for j in jj}
     return assemble_wheelset(nodes, lay.segments, material, rings, rotary_inertia=bool(p["rotary_inertia"]),
-                             extra_masses=extra)
+                             extra_masses=extra, shear_deformation=bool(p.get("shear_deformation", 0.0)))
 
 
 # --------------------------------------------------------------------------- bogie assembly

@@ -4,9 +4,11 @@ Frame (the track frame): x along travel, y lateral to the right, z downward; rig
 lies along y. Small rotations are rotation vectors (theta_x, theta_y, theta_z) about +x, +y, +z.
 
 Axle: Euler-Bernoulli beam elements (Hermite cubics) in the two bending planes, optionally with the
-rotary inertia of the cross-sections (Rayleigh beam), and linear torsion elements. Node DOFs, in
+rotary inertia of the cross-sections (Rayleigh beam) or as Timoshenko elements (shear deformation and
+rotary inertia, interdependent interpolation), and linear torsion elements. Node DOFs, in
 order: ``ux`` (m), ``ux'`` = dux/dy (-), ``uz`` (m), ``uz'`` = duz/dy (-), ``phi`` (rad, torsion
-about +y). The cross-section rotations are theta_x = uz' and theta_z = -ux'. The axle is axially
+about +y). The cross-section rotations are theta_x = uz' and theta_z = -ux' (with Timoshenko
+elements ``ux'`` and ``uz'`` are these section rotations, no longer the slopes). The axle is axially
 rigid (as in the source paper): one lateral DOF ``y_axle`` (m) for the whole shaft.
 
 Wheels: a rigid ring (rim plus outer web) per wheel with three own DOFs ``y`` (axial translation, m),
@@ -35,26 +37,35 @@ UX, SX, UZ, SZ, PHI = range(DOFS_PER_NODE)  # ux, ux', uz, uz', phi within a nod
 
 
 # --------------------------------------------------------------------------- element matrices
-def bending_element(L: float, EI: float, rho_A: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(K, M, P) of a Hermite cubic beam element of length L on (w1, w1', w2, w2').
+def bending_element(L: float, EI: float, rho_A: float, kGA: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(K, M, P) of a beam element of length L on (w1, t1, w2, t2).
 
-    K = EI * int N''^T N'' (stiffness), M = rho_A * int N^T N (consistent translational mass),
-    P = int N'^T N' (times rho*I it is the rotary inertia, times rho*I_p*omega the gyroscopic
-    coupling; times the axial force it would be the geometric stiffness).
+    Euler-Bernoulli (``kGA`` None): Hermite cubics, t = w' (slope). K = EI int N''^T N'',
+    M = rho_A int N^T N (consistent translational mass), P = int N'^T N' (times rho*I the rotary
+    inertia, times rho*I_p*omega the gyroscopic coupling).
+    Timoshenko (shear rigidity ``kGA``, N): the interdependent interpolation of Friedman & Kosmatka
+    (Comput. Struct. 47, 1993), exact for a static element, t = cross-section rotation, with
+    Phi = 12 EI / (kGA L^2); P is then int N_t^T N_t of the rotation field. Phi = 0 gives the
+    Euler-Bernoulli matrices.
     """
+    F = 0.0 if kGA is None else 12 * EI / (kGA * L * L)
     L2, L3 = L * L, L ** 3
-    K = EI / L3 * np.array([[12, 6 * L, -12, 6 * L],
-                            [6 * L, 4 * L2, -6 * L, 2 * L2],
-                            [-12, -6 * L, 12, -6 * L],
-                            [6 * L, 2 * L2, -6 * L, 4 * L2]])
-    M = rho_A * L / 420 * np.array([[156, 22 * L, 54, -13 * L],
-                                    [22 * L, 4 * L2, 13 * L, -3 * L2],
-                                    [54, 13 * L, 156, -22 * L],
-                                    [-13 * L, -3 * L2, -22 * L, 4 * L2]])
-    P = 1 / (30 * L) * np.array([[36, 3 * L, -36, 3 * L],
-                                 [3 * L, 4 * L2, -3 * L, -L2],
-                                 [-36, -3 * L, 36, -3 * L],
-                                 [3 * L, -L2, -3 * L, 4 * L2]])
+    K = EI / ((1 + F) * L3) * np.array([[12, 6 * L, -12, 6 * L],
+                                        [6 * L, (4 + F) * L2, -6 * L, (2 - F) * L2],
+                                        [-12, -6 * L, 12, -6 * L],
+                                        [6 * L, (2 - F) * L2, -6 * L, (4 + F) * L2]])
+    a, b = 70 * F * F + 147 * F + 78, (35 * F * F + 77 * F + 44) * L / 4
+    c, d = 35 * F * F + 63 * F + 27, (35 * F * F + 63 * F + 26) * L / 4
+    e, g = (7 * F * F + 14 * F + 8) * L2 / 4, (7 * F * F + 14 * F + 6) * L2 / 4
+    M = rho_A * L / (210 * (1 + F) ** 2) * np.array([[a, b, c, -d],
+                                                     [b, e, d, -g],
+                                                     [c, d, a, -b],
+                                                     [-d, -g, -b, e]])
+    h, k, m = (3 - 15 * F) * L, (10 * F * F + 5 * F + 4) * L2, (5 * F * F - 5 * F - 1) * L2
+    P = 1 / (30 * (1 + F) ** 2 * L) * np.array([[36, h, -36, h],
+                                                [h, k, -h, m],
+                                                [-36, -h, 36, -h],
+                                                [h, m, -h, k]])
     return K, M, P
 
 
@@ -190,9 +201,18 @@ def _add(A: np.ndarray, idx, block: np.ndarray) -> None:
     A[np.ix_(idx, idx)] += block
 
 
+def shear_coefficient(nu: float) -> float:
+    """Timoshenko shear coefficient of a solid circular section (Cowper 1966): 6(1 + nu)/(7 + 6 nu)."""
+    return 6 * (1 + nu) / (7 + 6 * nu)
+
+
 def assemble_wheelset(nodes: np.ndarray, segments: list[ShaftSegment], material: Material, rings: list[Ring],
-                      rotary_inertia: bool = True, extra_masses: dict[int, float] | None = None) -> WheelsetFE:
-    """Assemble axle (elements between ``nodes``), rings, hubs and lumped ``extra_masses`` {node: kg}."""
+                      rotary_inertia: bool = True, extra_masses: dict[int, float] | None = None,
+                      shear_deformation: bool = False) -> WheelsetFE:
+    """Assemble axle (elements between ``nodes``), rings, hubs and lumped ``extra_masses`` {node: kg}.
+
+    ``shear_deformation``: Timoshenko elements (the rotation DOFs are then the cross-section rotations).
+    """
     nn = len(nodes)
     n = nn * DOFS_PER_NODE + 1 + 3 * len(rings)
     M, K, G1, KR = (np.zeros((n, n)) for _ in range(4))
@@ -203,7 +223,8 @@ def assemble_wheelset(nodes: np.ndarray, segments: list[ShaftSegment], material:
         d = segment_diameter(segments, 0.5 * (nodes[j] + nodes[j + 1]))
         A, I = np.pi * d ** 2 / 4, np.pi * d ** 4 / 64
         J = 2 * I
-        Kb, Mb, P = bending_element(L, material.E * I, material.rho * A)
+        kGA = shear_coefficient(material.nu) * material.G * A if shear_deformation else None
+        Kb, Mb, P = bending_element(L, material.E * I, material.rho * A, kGA)
         if rotary_inertia:
             Mb = Mb + material.rho * I * P
         Kt, Mt = torsion_element(L, material.G * J, material.rho * J)

@@ -127,3 +127,38 @@ def test_gyroscopic_moment_sign_follows_euler_equation():
     I_p = spin @ fe.M @ spin
     assert yaw @ (omega_s * fe.G1) @ (r * roll) == pytest.approx(I_p * omega_s * r, rel=1e-12)
     assert roll @ (omega_s * fe.G1) @ (r * yaw) == pytest.approx(-I_p * omega_s * r, rel=1e-12)
+
+
+def timoshenko_simply_supported_Hz(n, L, d, material):
+    """Lower root of (rho A w^2 - kGA k^2)(rho I w^2 - EI k^2 - kGA) = (kGA k)^2, k = n pi / L
+    (Timoshenko's equations with w = W sin kx, psi = Psi cos kx; e.g. Han, Benaroya & Wei, JSV 225, 1999)."""
+    from fmus.vehicle.wheelset_beam import shear_coefficient
+
+    A, I = np.pi * d ** 2 / 4, np.pi * d ** 4 / 64
+    kGA, EI, rA, rI = shear_coefficient(material.nu) * material.G * A, material.E * I, material.rho * A, material.rho * I
+    k = n * np.pi / L
+    a, b = rA * rI, -(rA * (EI * k * k + kGA) + kGA * k * k * rI)
+    c = kGA * k * k * (EI * k * k + kGA) - (kGA * k) ** 2
+    return np.sqrt((-b - np.sqrt(b * b - 4 * a * c)) / (2 * a)) / (2 * np.pi)
+
+
+def test_timoshenko_elements_converge_to_the_analytic_simply_supported_beam():
+    """A stocky 1 m x 0.17 m shaft, where shear lowers the 3rd frequency by 20 % against Euler-Bernoulli."""
+    Ls = 1.0
+    ref = np.array([timoshenko_simply_supported_Hz(n, Ls, D, STEEL) for n in (1, 2, 3)])
+    ns = np.array([8, 16, 32, 64])
+    errs = []
+    for n in ns:
+        nodes = np.linspace(0, Ls, n + 1)
+        fe = assemble_wheelset(nodes, [ShaftSegment(0, Ls, D)], STEEL, [], shear_deformation=True)
+        iz = [fe.node_dof(j, c) for j in range(n + 1) for c in (2, 3) if not (c == 2 and j in (0, n))]
+        f = np.sqrt(eigh(fe.K[np.ix_(iz, iz)], fe.M[np.ix_(iz, iz)], eigvals_only=True)[:3]) / (2 * np.pi)
+        errs.append(np.abs(f - ref) / ref)
+    errs = np.array(errs)
+    assert errs[-1].max() < 3e-4
+    for mode in range(3):
+        order = -np.polyfit(np.log(ns), np.log(errs[:, mode]), 1)[0]
+        assert 1.9 < order < 2.2, (mode, order)
+    # vanishing shear flexibility gives back the Euler-Bernoulli element
+    for A_, B_ in zip(bending_element(0.2, 3e6, 100.0, kGA=1e30), bending_element(0.2, 3e6, 100.0)):
+        np.testing.assert_allclose(A_, B_, rtol=1e-12, atol=1e-9)
