@@ -20,6 +20,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="flexible_bogie parameter set: default, manchester, worn_wheels")
     parser.add_argument("--set", dest="params", action="append", default=[], metavar="NAME=VALUE",
                         help="override a numeric model parameter, e.g. membrane_axial_stiffness_N_per_m=8e8 (repeatable)")
+    parser.add_argument("--speed", type=float, metavar="M_PER_S",
+                        help="flexible_bogie: also list the damped gyroscopic modes of the reduced model at this speed")
     parser.add_argument("--plot", metavar="DIR", help="write a PNG of every listed mode shape into DIR")
 
 
@@ -58,6 +60,10 @@ def run(args) -> int:
               f"zero-nodal-diameter {ring['zero_nodal_diameter_Hz']:.2f} Hz (ring axial)")
         sections = [("free-free wheelset (not rotating)", vm.wheelset_free_modes(p, fmax)),
                     ("bogie on rigid supports (contact points pinned vertically, not rotating)", vm.bogie_supported_modes(p, fmax))]
+        speed = getattr(args, "speed", None)
+        if speed is not None:
+            sections.append((f"reduced bogie running at {speed:g} m/s (wheels free, gyroscopic, damped)",
+                             vm.running_modes(p, speed, fmax)))
     else:
         all_modes = vm.rigid_bogie_modes(p, fmax)
         sections = [("rigid bogie on its suspension", [m for m in all_modes if m.system == "rigid_bogie_free"]),
@@ -92,12 +98,13 @@ def plot_modes(model: str, p: dict, sections, out: Path) -> list[Path]:
     for s, (title, modes) in enumerate(sections):
         for k, m in enumerate(modes, 1):
             fig, ax = plt.subplots(figsize=(8, 3.6))
-            if m.system in ("wheelset", "flexible_bogie_supported"):
+            if m.system in ("wheelset", "flexible_bogie_supported", "flexible_bogie_running"):
                 parts = [(fe_ws, 0, "")] if m.system == "wheelset" else \
                     [(ws, fe_bogie.offsets[i], f"ws{i + 1} ") for i, ws in enumerate(fe_bogie.wheelsets)]
-                scale = np.max(np.abs(m.shape)) or 1.0
+                shape = np.real(m.shape)
+                scale = np.max(np.abs(shape)) or 1.0
                 for fe, off, tag in parts:
-                    q = m.shape[off:off + fe.n] / scale
+                    q = shape[off:off + fe.n] / scale
                     y = fe.nodes
                     for comp, name in ((UZ, "z (vertical)"), (UX, "x (longitudinal)")):
                         ax.plot(y, q[[j * DOFS_PER_NODE + comp for j in range(len(y))]], label=f"{tag}u{name}")

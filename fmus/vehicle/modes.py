@@ -91,7 +91,15 @@ def describe_wheelset_mode(fe: WheelsetFE, q: np.ndarray, f: float, offset: int 
         return f"torsion ({_profile_text(fe, local, PHI)})"
     plane, comp = ("vertical", UZ) if shares["vertical"] + _tilt_share(fe, local, "x") >= \
         shares["longitudinal"] + _tilt_share(fe, local, "z") else ("horizontal", UX)
-    text = f"{plane}-plane bending ({_profile_text(fe, local, comp)})"
+    u = local[[j * DOFS_PER_NODE + comp for j in range(len(fe.nodes))]]
+    fit = np.polyval(np.polyfit(fe.nodes, u, 1), fe.nodes)
+    if np.abs(u - fit).max() < 0.05 * max(np.abs(u).max(), 1e-300):  # straight axle: rigid motion on springs
+        sym = "symmetric" in _profile_text(fe, local, comp).split(",")[0] and "anti" not in _profile_text(fe, local, comp)
+        kind = {("vertical", True): "bounce", ("vertical", False): "roll",
+                ("horizontal", True): "longitudinal translation", ("horizontal", False): "yaw"}[plane, sym]
+        text = f"wheelset {kind} (axle straight)"
+    else:
+        text = f"{plane}-plane bending ({_profile_text(fe, local, comp)})"
     if tilt > 0.3:
         text = f"one-nodal-diameter wheel mode: rims tilting about the {'longitudinal' if plane == 'vertical' else 'vertical'} " \
                f"diameter ({100 * tilt:.0f} % KE), {text}"
@@ -187,3 +195,39 @@ def rigid_bogie_modes(params: dict | None = None, max_frequency: float = 2000.0)
             top = [i for i in np.argsort(e)[::-1][:2] if e[i] > 0.05]
             modes.append(Mode(float(f[k]), f"{label}: " + " + ".join(f"{names[i]} {100 * e[i]:.0f} %" for i in top), q, system))
     return modes
+
+
+def running_modes(params: dict | None = None, speed: float | None = None, max_frequency: float = 2000.0) -> list[Mode]:
+    """Damped, gyroscopic modes of the reduced flexible bogie as integrated (wheels free, at ``speed`` m/s).
+
+    Frequencies are |Im(lambda)|/2pi of the state matrix; the description adds the damping ratio
+    -Re(lambda)/|lambda| and the whirl split by the spin. Pairs of complex conjugates are listed once;
+    overdamped and the two free spin modes (lambda = 0) are left out.
+    """
+    from fmus.vehicle.flexible_bogie_model import FlexibleBogie, parameter_set
+
+    p = dict(parameter_set("default") if params is None else params)
+    if speed is not None:
+        p["speed_m_per_s"] = float(speed)
+    model = FlexibleBogie(p)
+    lam, vec = np.linalg.eig(model.A)
+    m = model.n_coordinates
+    fe = model.fe
+    out = []
+    for k in np.argsort(np.abs(lam.imag)):
+        if lam[k].imag <= 1e-6 or abs(lam[k]) < 1e-2 or lam[k].imag / (2 * np.pi) > max_frequency:
+            continue
+        q = model.reduction.T @ vec[:m, k]
+        q = q * np.exp(-1j * np.angle(q[np.argmax(np.abs(q))]))
+        f = lam[k].imag / (2 * np.pi)
+        zeta = -lam[k].real / abs(lam[k])
+        shares = np.abs(q) ** 2 * np.diag(fe.M)
+        w = int(np.argmax([shares[fe.offsets[i]:fe.offsets[i] + fe.wheelsets[i].n].sum() for i in range(2)]))
+        ws_share = shares[fe.offsets[w]:fe.offsets[w] + fe.wheelsets[w].n].sum() / shares.sum()
+        if ws_share > 0.3:
+            text = f"wheelset {w + 1}: " + describe_wheelset_mode(fe.wheelsets[w], q.real[fe.offsets[w]:fe.offsets[w] + fe.wheelsets[w].n], f)
+        else:
+            names = ["longitudinal", "lateral", "bounce", "roll", "pitch", "yaw"]
+            text = "frame " + names[int(np.argmax(shares[fe.frame:fe.frame + 6]))]
+        out.append(Mode(float(f), f"damping {100 * zeta:.2f} %; {text}", q, "flexible_bogie_running"))
+    return out

@@ -62,3 +62,21 @@ def test_plots_and_bad_parameter(tmp_path, capsys):
     assert len(pngs) == len(hz_lines(capsys.readouterr().out)) > 0
     assert cli.run(parse("--set", "no_such_parameter=1")) == 2
     assert "unknown flexible_bogie parameter" in capsys.readouterr().out
+
+
+def test_running_modes_are_damped_and_split_by_the_spin(capsys):
+    """At 120 km/h every listed mode of the reduced model has positive damping (stability, as the eigenvalue
+    test in test_flexible_bogie.py), and the gyroscopic coupling moves the one-nodal-diameter frequencies."""
+    assert cli.run(parse("--max-frequency", "150", "--speed", str(120 / 3.6))) == 0
+    out = capsys.readouterr().out
+    running = out[out.index("running at"):]
+    dampings = [float(x) for x in re.findall(r"damping (-?\d+\.\d+) %", running)]
+    assert len(dampings) > 10 and min(dampings) > 0
+    # the same reduced bogie almost at rest: the spin moves the rim-tilt (one-nodal-diameter) frequencies
+    from fmus.vehicle.modes import running_modes
+
+    def one_nd(speed):
+        return np.array(sorted(m.frequency_Hz for m in running_modes(None, speed, 150) if "one-nodal-diameter" in m.description))
+
+    slow, fast = one_nd(1e-3), one_nd(120 / 3.6)
+    assert len(slow) == len(fast) >= 4 and np.abs(fast - slow).max() > 0.5  # Hz
