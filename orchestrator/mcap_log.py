@@ -51,6 +51,12 @@ class McapObserver(Observer):
         self._writer = None
         self._steps = 0
 
+    @property
+    def context(self):
+        """The run's foxglove.Context (None before on_start): other observers (orchestrator.scene) create
+        their channels on it so that their messages go into this observer's MCAP file."""
+        return getattr(self, "_ctx", None)
+
     def on_start(self, info: RunInfo) -> None:
         import foxglove
         from foxglove.channels import LogChannel
