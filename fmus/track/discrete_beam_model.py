@@ -57,7 +57,7 @@ def discrete_beam_parameters() -> dict[str, float]:
         "cutoff_frequency_Hz": 3000.0,
         "static_correction": 1.0,
         "end_damping_length_m": 3.0,
-        "end_damping_N_s_per_m2": 2e5,
+        "end_damping_N_s_per_m2": 0.0,
     }
 
 
@@ -71,7 +71,7 @@ def pinned_pinned_frequency(EI: float, kGA: float, rhoA: float, rhoI: float, spa
     a = rhoI * rhoA / kGA
     b = -(rhoA + (rhoI + EI * rhoA / kGA) * k * k)
     c = EI * k**4
-    w2 = (-b - math.sqrt(b * b - 4 * a * c)) / (2 * a) if a > 0 else -c / b
+    w2 = 2 * c / (-b + math.sqrt(b * b - 4 * a * c))  # the lower root, in the form stable as a -> 0
     return math.sqrt(w2) / (2 * math.pi)
 
 

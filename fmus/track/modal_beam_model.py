@@ -212,7 +212,8 @@ class ModalBeamTrack:
 
     Subclasses (or callers) give the FE matrices (K, M, C) of one rail with its supports, the mesh and
     the modal cut-off. ``state``: 'x' flat (2 rails x 2 n_modes: [q, q']) plus the last loads 'F',
-    positions 'xw', wheel speeds 'v' and the rate of the quasi-static correction 'corr_rate' (so the
+    positions 'xw' (and 'x_prev' at the start of the last step of length 'h'), wheel speeds 'v' and the
+    rate of the quasi-static correction 'corr_rate' (so the
     state is complete for rollback).
     """
 
@@ -233,8 +234,10 @@ class ModalBeamTrack:
         nr = mesh.n_dof
         self.Phi_rail = Phi[:nr]
         self.static_correction = bool(static_correction)
+        self._chol = None
         if self.static_correction:
-            flex = cho_solve(cho_factor(K), np.eye(K.shape[0])[:, :nr])[:nr]
+            self._chol = cho_factor(K)
+            flex = cho_solve(self._chol, np.eye(K.shape[0])[:, :nr])[:nr]
             self.R = flex - (Phi[:nr] / lam) @ Phi[:nr].T
         else:
             self.R = None
@@ -249,7 +252,8 @@ class ModalBeamTrack:
         self._steps: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._kin_cache: dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self.state = {"x": np.zeros(2 * 2 * n), "F": np.zeros(N_WHEELS), "xw": np.zeros(N_WHEELS),
-                      "v": np.zeros(N_WHEELS), "corr_rate": np.zeros(N_WHEELS)}
+                      "x_prev": np.zeros(N_WHEELS), "h": np.zeros(1), "v": np.zeros(N_WHEELS),
+                      "corr_rate": np.zeros(N_WHEELS)}
 
     # ----------------------------------------------------------------- modal evaluation
     def _kinematics(self, x) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -295,12 +299,14 @@ class ModalBeamTrack:
 
     def flexibility(self, x: float) -> float:
         """Exact static point flexibility (m/N) of one rail at x from the full FE (no modal truncation)."""
-        from scipy.linalg import solve
+        from scipy.linalg import cho_factor, cho_solve
 
+        if self._chol is None:
+            self._chol = cho_factor(self.K)
         dofs, N, _ = self.mesh.interpolation([x])
         f = np.zeros(self.K.shape[0])
         f[dofs[0]] = N[0]
-        u = solve(self.K, f, assume_a="pos")
+        u = cho_solve(self._chol, f)
         return float(f @ u + self.mesh.internal_compliance([x])[0])
 
     # ----------------------------------------------------------------- TrackModel protocol
@@ -313,8 +319,8 @@ class ModalBeamTrack:
         q = self.generalized_forces(x, F) / self.omega2
         Y = np.zeros((2, 2 * self.n_modes))
         Y[:, :self.n_modes] = q
-        self.state = {"x": Y.ravel(), "F": F.copy(), "xw": x.copy(), "v": np.zeros(N_WHEELS),
-                      "corr_rate": np.zeros(N_WHEELS)}
+        self.state = {"x": Y.ravel(), "F": F.copy(), "xw": x.copy(), "x_prev": x.copy(), "h": np.zeros(1),
+                      "v": np.zeros(N_WHEELS), "corr_rate": np.zeros(N_WHEELS)}
 
     def derivative(self, t: float, y: np.ndarray, x: np.ndarray, F: np.ndarray) -> np.ndarray:
         """d state['x']/dt for wheel positions x and loads F (the modal part; see rail for the rest)."""
@@ -328,17 +334,27 @@ class ModalBeamTrack:
         """Rail displacement (m) and its rate (m/s) under each wheel for modal state y at positions x.
 
         The quasi-static correction uses loads F (default: the last loads given to initialize/advance,
-        state['F']) and the wheel speeds v (default state['v']) for the convective term.
+        state['F']). The rate is the material rate phi(x) q' plus the convective one: at the end of a
+        step (x = state['xw'], v not given) the change of the mode shapes over the step,
+        (phi(x1) - phi(x0)) q / h, and of the correction, consistent with the displacements at both
+        ends of the step even where dphi/dx jumps (element nodes, sleepers); otherwise v dphi/dx q
+        with the wheel speeds v (default state['v']).
         """
         x = np.asarray(x, float)
         F = self.state["F"] if F is None else np.asarray(F, float)
-        v = self.state["v"] if v is None else np.asarray(v, float)
         Y = self._split(y)
         n = self.n_modes
         phi, dphi, G = self._kinematics(x)
         q, qd = Y[WHEEL_RAIL, :n], Y[WHEEL_RAIL, n:]
         z = np.einsum("wn,wn->w", phi, q) + G @ F
-        vz = np.einsum("wn,wn->w", phi, qd) + v * np.einsum("wn,wn->w", dphi, q) + self.state["corr_rate"]
+        h = float(self.state["h"][0])
+        if v is None and h > 0 and np.array_equal(x, self.state["xw"]):
+            phi0, _, _ = self._kinematics(self.state["x_prev"])
+            conv = np.einsum("wn,wn->w", phi - phi0, q) / h
+        else:
+            v = self.state["v"] if v is None else np.asarray(v, float)
+            conv = v * np.einsum("wn,wn->w", dphi, q)
+        vz = np.einsum("wn,wn->w", phi, qd) + conv + self.state["corr_rate"]
         return z, vz
 
     def step_matrices(self, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -358,8 +374,8 @@ class ModalBeamTrack:
         Y = self._split(self.state["x"])
         q0, q1 = self.generalized_forces(x0, F0), self.generalized_forces(x1, F1)
         Y = Y @ PhT + q0 @ GdT + q1 @ G1T
-        self.state = {"x": Y.ravel(), "F": F1.copy(), "xw": x1.copy(), "v": (x1 - x0) / h,
-                      "corr_rate": (self.correction(x1, F1) - self.correction(x0, F0)) / h}
+        self.state = {"x": Y.ravel(), "F": F1.copy(), "xw": x1.copy(), "x_prev": x0.copy(), "h": np.array([float(h)]),
+                      "v": (x1 - x0) / h, "corr_rate": (self.correction(x1, F1) - self.correction(x0, F0)) / h}
 
     # ----------------------------------------------------------------- frequency domain
     def _banded_order(self) -> tuple[np.ndarray, int]:
@@ -407,10 +423,12 @@ class ModalBeamTrack:
             phi, _ = self.mode_values([x])
             phi = phi[0]
             res = gcc + (N[0] @ self.R[np.ix_(dofs[0], dofs[0])] @ N[0] if self.R is not None else 0.0)
-            for k, fr in enumerate(freqs):
-                w = 2 * math.pi * fr
-                D = np.diag(self.omega2 - w * w) + 1j * w * self.Cr
-                H[k] = phi @ solve(D, phi) + res
+            lam, V = np.linalg.eig(self.A)  # complex modes of the reduced first-order system
+            n = self.n_modes
+            left = np.concatenate([phi, np.zeros(n)]) @ V
+            right = np.linalg.solve(V, np.concatenate([np.zeros(n), phi]))
+            w = 2j * math.pi * freqs
+            H[:] = (left * right) @ (1.0 / (w[None, :] - lam[:, None])) + res
         else:
             raise ValueError(f"receptance method must be 'full' or 'modal', got {method!r}")
         return H

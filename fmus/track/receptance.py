@@ -94,7 +94,8 @@ def point_receptance(model, freqs, x: float, method: str = "full") -> np.ndarray
     if _kind(model) == "lumped_periodic":
         A = model._matrices(np.full(4, float(x)))[0]
         B = np.array([0.0, 0.0, 1.0 / model.p["rail_mass_kg"], 0.0])
-        return np.array([np.linalg.solve(2j * math.pi * f * np.eye(4) - A, B)[0] for f in freqs])
+        D = 2j * math.pi * freqs[:, None, None] * np.eye(4) - A
+        return np.linalg.solve(D, np.broadcast_to(B, (len(freqs), 4))[..., None])[:, 0, 0]
     return model.receptance(float(x), freqs, method=method)
 
 

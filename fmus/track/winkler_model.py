@@ -49,7 +49,7 @@ def winkler_parameters() -> dict[str, float]:
         "cutoff_frequency_Hz": 3000.0,
         "static_correction": 1.0,
         "end_damping_length_m": 3.0,
-        "end_damping_N_s_per_m2": 2e5,
+        "end_damping_N_s_per_m2": 0.0,
     }
 
 
