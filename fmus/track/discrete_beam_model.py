@@ -2,7 +2,8 @@
 
 Each rail (right: wheels 1, 3; left: wheels 2, 4; same parameters, independent) is a UIC60
 Timoshenko beam (reference sheet section 2: EI 6.38e6 N m^2, kGA 2.5e8 N, m' 60.2 kg/m,
-rho I 0.2385 kg m) meshed with exact static Timoshenko elements, on rail seats every l_s = 0.6 m:
+rho I 0.2385 kg m) meshed with exact static Timoshenko elements, 8 per bay (the FE pinned-pinned
+frequency converges at second order: 1.0 % high with 4, 0.25 % with 8), on rail seats every l_s = 0.6 m:
 pad spring/dashpot to a half-sleeper mass (150 kg), ballast spring/dashpot to ground (reference
 sheet section 3, set T1: pad 300 MN/m, 50 kN s/m; ballast 159 MN/m, 60 kN s/m; 104 MN/m per seat
 in series). Rail loss factor 0.02 (section 2) as stiffness-proportional damping matched at
@@ -15,14 +16,17 @@ static stiffness under a wheel is exact and mesh-independent. Each step is integ
 the generalised forces linear across it (any macro step 1e-5 to 2e-4 s is stable).
 
 Track ends. The rail is finite: ``n_bays`` bays from ``track_start_x_m`` (snapped to the sleeper
-grid x = first_sleeper_x_m + n l_s). Defaults: 60 bays from -9 m to 27 m, the vehicle of the
-default scenario (wheels at 0 and -1.8 m) in the middle of its first 20 m of travel, with at least
-7 m (11 bays) of rail beyond the outermost wheel for 20 m of travel. The static influence of an end
-then decays as exp(-beta d) < 1e-4, and waves radiated from the wheels are absorbed before they
-return by a sponge: rail viscous damping rising quadratically to 2e5 N s/m^2 over the last 3 m at
-each end (the receptance at the track centre changes by < 1 % between 40 and 60 bays and with or
-without the sponge; tests/fmus/track). A window moving with the vehicle was rejected: re-meshing
-under the loads would need a state projection at every shift; a long fixed rail costs only modes.
+grid x = first_sleeper_x_m + n l_s), free ends over the end sleepers. Defaults: 60 bays from -9 m to
+27 m: the vehicle of the default scenario (wheels at 0 and -1.8 m) keeps at least 7 m (11 bays) of
+rail beyond its outermost wheel for 20 m of travel. Chosen over a window moving with the vehicle
+(re-meshing under the loads needs a state projection at every shift) and over absorbing ends, which
+measured unnecessary: the pad and ballast dashpots absorb the waves radiated by the wheels within a
+few metres. Measured: the point receptance at the outermost wheel positions of 20 m of travel
+(x = -1.8 m and 20 m) is within 0.3 % of a 100-bay rail's up to 900 Hz (5 % at the lightly damped
+pinned-pinned band edge); the rail displacement under each wheel over 20 m of travel with force
+pulses of 20 kN differs from that on the 100-bay rail by < 0.05 um (0.1 % of its dynamic range).
+A graded viscous sponge (``end_damping_*``, rail damping rising quadratically over the last metres)
+is available but off by default: it changed neither measure.
 """
 from __future__ import annotations
 

@@ -14,7 +14,8 @@ load steady state is reached by the dynamics themselves (static start, then the 
 the defaults it is within 0.5 % of the closed-form steady state (Fryba) after a few metres. Closed
 forms used by the tests are in this module: ``hetenyi_deflection`` and ``fryba_steady_deflection``.
 
-Track ends as in discrete_beam: 36 m of rail from -9 m, graded viscous sponge over the last 3 m.
+Track ends as in discrete_beam: 36 m of rail from -9 m (7 m beyond the wheels over 20 m of travel; the
+foundation dashpots absorb the radiated waves, a graded end sponge is available but off by default).
 """
 from __future__ import annotations
 
