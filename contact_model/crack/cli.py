@@ -33,11 +33,12 @@ def run(args: argparse.Namespace) -> int:
     from . import outputs, rolling
     from .config import load_config
 
-    cfg = load_config(args.config)
+    overrides = {}
     if args.step is not None:
         if not args.step > 0:
             raise ValueError(f"--step {args.step}: the step must be a positive length in mm (e.g. 0.125)")
-        cfg = cfg.with_(step=args.step * 1e-3)
+        overrides["step"] = args.step * 1e-3
+    cfg = load_config(args.config, **overrides)
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {out}: exists and is not a directory; pass a directory path")

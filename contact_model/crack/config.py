@@ -45,7 +45,7 @@ _SCHEMA: dict[str, dict[str, tuple[object, type, str, str]]] = {
     "rolling": {
         "step_mm": (0.125, float, "positive", "wheel travel between stored positions"),
         "x_start_mm": (-30.0, float, "any", "first wheel-centre position (x from the crack mouth)"),
-        "x_end_mm": (50.0, float, "any", "last wheel-centre position"),
+        "x_end_mm": (60.0, float, "any", "last wheel-centre position"),
         "surface_size_mm": (0.25, float, "positive", "P2 element length along the contact path (node spacing is half)"),
         "contact_halfwidth_mm": (12.0, float, "positive", "candidate contact nodes lie within this distance of the wheel centre"),
     },
@@ -85,7 +85,7 @@ class CrackConfig:
     coarse_size: float = 20e-3
     step: float = 0.125e-3
     x_start: float = -30e-3
-    x_end: float = 50e-3
+    x_end: float = 60e-3
     surface_size: float = 0.25e-3
     contact_halfwidth: float = 12e-3
     max_iterations: int = 60
@@ -172,8 +172,12 @@ def default_toml() -> str:
     return "\n".join(lines)
 
 
-def config_from_mapping(data: dict, source: str = "<mapping>") -> CrackConfig:
-    """Validate a TOML-shaped mapping ({section: {key: value}}) and convert it to SI."""
+def config_from_mapping(data: dict, source: str = "<mapping>", **overrides) -> CrackConfig:
+    """Validate a TOML-shaped mapping ({section: {key: value}}) and convert it to SI.
+
+    ``overrides`` (CrackConfig field names, SI values, e.g. from the command line) replace file values
+    before the cross-field checks.
+    """
     problems: list[str] = []
     values: dict[str, object] = {}
     for section, table in data.items():
@@ -199,15 +203,17 @@ def config_from_mapping(data: dict, source: str = "<mapping>") -> CrackConfig:
             values[field] = typ(value) * scale if typ is float else value
     if problems:
         raise ValueError(f"{source}: invalid crack configuration:\n  " + "\n  ".join(problems))
+    values.update(overrides)
     cfg = CrackConfig(**values)
     cfg.validate(source)
     return cfg
 
 
-def load_config(path: str | Path | None) -> CrackConfig:
-    """Read and validate a TOML config file; ``None`` gives the validated defaults."""
+def load_config(path: str | Path | None, **overrides) -> CrackConfig:
+    """Read and validate a TOML config file; ``None`` gives the validated defaults; ``overrides`` as in
+    :func:`config_from_mapping`."""
     if path is None:
-        return config_from_mapping({}, "<defaults>")
+        return config_from_mapping({}, "<defaults>", **overrides)
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"crack config file {path} not found (write one with the keys of "
@@ -216,4 +222,4 @@ def load_config(path: str | Path | None) -> CrackConfig:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{path}: not valid TOML: {exc}") from exc
-    return config_from_mapping(data, str(path))
+    return config_from_mapping(data, str(path), **overrides)

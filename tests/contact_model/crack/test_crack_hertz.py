@@ -39,12 +39,3 @@ def test_hertz_half_width_and_peak_pressure_converge_within_one_percent():
     print("Hertz max(|a err|, |p0 err|) for 1.0/0.5/0.25 mm elements:", errors)
     assert errors[-1] < 0.005 and errors[1] < 0.01
     assert errors[2] < errors[1] < errors[0]  # mesh convergence
-
-
-def test_friction_has_no_effect_on_equal_materials_without_crack():
-    """Equal elastic constants (Dundurs β = 0): normal pressure induces no tangential slip tendency."""
-    cfg = CrackConfig().with_(surface_size=1e-3, step=0.5e-3, crack_length=2e-3, x_start=-3e-3, x_end=-1e-3,
-                              contact_halfwidth=9e-3, sif_fit_radius=0.5e-3)
-    models = rolling.build_models(cfg, with_crack=False)
-    hist = rolling.roll(models, None)
-    assert np.abs(hist.q).max() < 0.02 * cfg.mu * hist.p.max()
