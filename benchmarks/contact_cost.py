@@ -1,4 +1,8 @@
-"""Cost of one tangential contact evaluation: Kalker linear, Shen-Hedrick-Elkins, FASTSIM.
+"""Cost of one contact evaluation: normal models (Hertz, Hertz + patch filter, Winkler strips) and
+the tangential laws (Kalker linear, Shen-Hedrick-Elkins, FASTSIM).
+
+The normal models are timed as the wheel-rail FMU calls them: all four wheels at once, with the
+default scenario's cosine dip on the right rail.
 
 Prints the median (over repeats) wall time per call in microseconds, for the reference sheet's
 contact (115 kN, a = 7.50 mm, b = 5.64 mm, G = 81 GPa, nu = 0.3, mu = 0.4) at a combined creepage
@@ -36,6 +40,23 @@ def _median_us(fn, repeat: int, min_time: float) -> float:
     return statistics.median(runs) / number * 1e6
 
 
+def normal_table(repeat: int, min_time: float) -> None:
+    """Median cost (µs) of one four-wheel normal-contact evaluation per model."""
+    import numpy as np
+
+    from contact_model.hertz import HertzGeometry
+    from contact_model.irregularity import cosine_dip, no_irregularity
+    from contact_model.normal_contact import NORMAL_MODELS, WheelRailNormalContact
+
+    z, x = np.zeros(4), np.full(4, 1.79)
+    print(f"normal contact, four wheels per call, median of {repeat} repeats (µs)")
+    for model in NORMAL_MODELS:
+        c = WheelRailNormalContact(HertzGeometry(), cosine_dip(20e-6, 0.06, 1.8), no_irregularity(), model=model)
+        c.initialize(z, z, z, np.full(4, N))
+        print(f"{model:<22}{_median_us(lambda c=c: c.evaluate(z, z, z, z, x, z), repeat, min_time):20.1f}")
+    print()
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=7, help="timeit repeats (median taken), default 7")
@@ -55,6 +76,7 @@ def main(argv: list[str] | None = None) -> int:
                       lambda n=n: fastsim(A, B, N, XI, ETA, PHI, G, NU, MU, nx=n, ny=n),
                       lambda n=n: fastsim(A, B, N, XI, ETA, PHI, G, NU, MU, nx=n, ny=n, coefficients=coeffs)))
 
+    normal_table(args.repeat, args.min_time)
     print(f"cost per contact evaluation, median of {args.repeat} repeats (µs); "
           f"xi={XI:g}, eta={ETA:g}, phi={PHI:g} 1/m, mu={MU:g}")
     print(f"{'law':<22}{'with table look-up':>20}{'coefficients given':>20}")

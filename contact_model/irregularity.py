@@ -53,6 +53,37 @@ def cosine_dip(depth: float, length: float, centre: float) -> Irregularity:
     return Irregularity(r, f"cosine dip depth={depth:g} m length={length:g} m centre={centre:g} m")
 
 
+def dipped_joint(angle: float, length: float, centre: float, blend: float | None = None) -> Irregularity:
+    """A V-shaped dipped joint: slopes of angle/2 (rad) on either side of ``centre``, over ``length`` (m).
+
+    Depth at the centre = (angle/2)(length/2). The three corners are rounded by parabolic blends of
+    half-width ``blend`` (default length/10), so the profile is C1 (slope continuous).
+    """
+    if not angle > 0:
+        raise ProfileError(f"dipped joint: angle must be > 0 rad, got {angle!r}")
+    if not length > 0:
+        raise ProfileError(f"dipped joint: length must be > 0 m, got {length!r}")
+    half = 0.5 * length
+    b = 0.1 * length if blend is None else blend
+    if not 0 < b < 0.5 * half:
+        raise ProfileError(f"dipped joint: blend must lie in (0, length/4), got {b!r}")
+    k = 0.5 * angle
+
+    def vee(u):  # distance from the centre u >= 0 -> depth of the sharp V
+        return np.maximum(k * (half - u), 0.0)
+
+    def r(x):
+        u = np.abs(x - centre)
+        out = vee(u)
+        tip = u < b  # round the tip: parabola matching the V's value and slope at u = b
+        out = np.where(tip, k * (half - b) + k * (b**2 - u**2) / (2 * b), out)
+        edge = np.abs(u - half) < b  # round the outer corners
+        out = np.where(edge, k * (u - half - b) ** 2 / (4 * b), out)
+        return out
+
+    return Irregularity(r, f"dipped joint angle={angle:g} rad length={length:g} m centre={centre:g} m")
+
+
 def read_profile_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """Read a two-column CSV with header ``x_m,z_m`` (or ``x_m,dz_m``); returns (x, r) in m."""
     path = Path(path)

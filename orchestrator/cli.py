@@ -6,6 +6,7 @@ Exit codes: 0 success, 1 internal fault, 2 scenario/input problem, 3 coupling di
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 from pathlib import Path
@@ -130,7 +131,9 @@ def cmd_plot(args) -> int:
 FEATURE_COMMANDS = (
     ("crack", "contact_model.crack.cli", "add_arguments", "run",
      "Part I: quasi-static rolling over the cracked rail: dz(x), K_I(x), K_II(x)"),
-    ("modes", "fmus.vehicle.cli", "add_arguments", "run", "natural frequencies and mode shapes of a vehicle model"),
+    ("contact", "contact_model.cli", "add_arguments", "run", "Hertz contact data and creep-force curves"),
+    ("modes vehicle", "fmus.vehicle.cli", "add_arguments", "run",
+     "natural frequencies and mode shapes of a vehicle model"),
     ("receptance", "fmus.track.cli", "add_receptance_arguments", "run_receptance",
      "point receptance, static stiffness and resonances of a track model"),
     ("fit-lumped", "fmus.track.cli", "add_fit_arguments", "run_fit",
@@ -142,11 +145,18 @@ def _add_feature_commands(sub) -> None:
     import importlib
     import importlib.util
 
+    groups = {}
     for name, module_name, add, run, text in FEATURE_COMMANDS:
         if importlib.util.find_spec(module_name) is None:
             continue  # that part of the product is not installed in this tree
         module = importlib.import_module(module_name)
-        p = sub.add_parser(name, help=text)
+        parent, _, child = name.partition(" ")
+        if child:  # "modes vehicle": a command group with sub-commands
+            if parent not in groups:
+                groups[parent] = sub.add_parser(parent, help=text).add_subparsers(dest=f"{parent}_of", required=True)
+            p = groups[parent].add_parser(child, help=text)
+        else:
+            p = sub.add_parser(name, help=text)
         getattr(module, add)(p)
         p.set_defaults(func=getattr(module, run))
 
@@ -197,6 +207,9 @@ def _terminate(signum, frame):
 
 
 def main(argv: list[str] | None = None) -> int:
+    # the models use small dense matrices: BLAS threads only add contention (set before numpy loads)
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:

@@ -1,7 +1,14 @@
 """Shared fixtures: built FMUs (built once per session, only if stale) and short scenarios."""
 from __future__ import annotations
 
-import pytest
+import os
+
+# Small dense matrices everywhere: BLAS threads only add contention on 2 cores (seen 10-60x slower
+# model builds while another process ran). Set before numpy is imported; subprocesses inherit it.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import pytest  # noqa: E402
 
 
 @pytest.fixture(scope="session")

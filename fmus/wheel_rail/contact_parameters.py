@@ -2,22 +2,24 @@
 from __future__ import annotations
 
 from contact_model.hertz import HertzGeometry
-from contact_model.irregularity import Irregularity, cosine_dip, no_irregularity, profile_from_file
-from contact_model.normal_contact import HertzNormalContact
+from contact_model.irregularity import Irregularity, cosine_dip, dipped_joint, no_irregularity, profile_from_file
+from contact_model.normal_contact import WheelRailNormalContact
+from contact_model.tangential_contact import TangentialContact
 
-IRREGULARITY_KINDS = ("none", "cosine", "file")
+IRREGULARITY_KINDS = ("none", "cosine", "dipped_joint", "file")
 PLACEMENTS = ("deepest", "shift")
 
 
 def irregularity_parameters(rail: str) -> dict[str, float | str]:
     """Default parameters of the irregularity of ``rail`` ('right' or 'left'): an even rail.
 
-    kind: none | cosine | file. position_m: centre of a cosine dip; for a file, the x of its
-    deepest point (placement = deepest) or the shift added to its x column (placement = shift).
+    kind: none | cosine (depth_m, length_m) | dipped_joint (angle_rad: sum of both slopes, length_m)
+    | file. position_m: centre of a cosine dip or joint; for a file, the x of its deepest point
+    (placement = deepest) or the shift added to its x column (placement = shift).
     """
     prefix = f"irregularity.{rail}."
     return {prefix + "kind": "none", prefix + "file": "", prefix + "depth_m": 0.0, prefix + "length_m": 0.05,
-            prefix + "position_m": 0.0, prefix + "placement": "deepest"}
+            prefix + "angle_rad": 0.01, prefix + "position_m": 0.0, prefix + "placement": "deepest"}
 
 
 def irregularity_from_parameters(params: dict, rail: str) -> Irregularity:
@@ -29,6 +31,8 @@ def irregularity_from_parameters(params: dict, rail: str) -> Irregularity:
         return no_irregularity()
     if kind == "cosine":
         return cosine_dip(float(params[prefix + "depth_m"]), float(params[prefix + "length_m"]), position)
+    if kind == "dipped_joint":
+        return dipped_joint(float(params[prefix + "angle_rad"]), float(params[prefix + "length_m"]), position)
     if kind == "file":
         placement = params[prefix + "placement"]
         if placement not in PLACEMENTS:
@@ -42,17 +46,30 @@ def irregularity_from_parameters(params: dict, rail: str) -> Irregularity:
 def default_parameters() -> dict[str, float | str]:
     """Contact geometry (wheel 0.46 m, UIC60 crown 0.30 m; reference sheet section 5), steel, no damping, even rails."""
     params: dict[str, float | str] = {"wheel_radius_m": 0.46, "rail_crown_radius_m": 0.30, "E_Pa": 210e9, "nu": 0.3,
-                                      "contact_damping_N_s_per_m": 0.0}
+                                      "normal_model": "hertz", "contact_damping_N_s_per_m": 0.0,
+                                      "creep_law": "fastsim", "friction_coefficient": 0.3}
     for rail in ("right", "left"):
         params |= irregularity_parameters(rail)
     return params
 
 
-def make_model(params: dict) -> HertzNormalContact:
-    """The Hertz normal contact of four wheels from a full parameter dict."""
-    geometry = HertzGeometry(wheel_radius_x=float(params["wheel_radius_m"]), rail_radius_y=float(params["rail_crown_radius_m"]),
-                             E_wheel=float(params["E_Pa"]), E_rail=float(params["E_Pa"]),
-                             nu_wheel=float(params["nu"]), nu_rail=float(params["nu"]))
-    return HertzNormalContact(geometry, irregularity_from_parameters(params, "right"),
-                              irregularity_from_parameters(params, "left"),
-                              damping=float(params["contact_damping_N_s_per_m"]))
+def _geometry(params: dict) -> HertzGeometry:
+    return HertzGeometry(wheel_radius_x=float(params["wheel_radius_m"]), rail_radius_y=float(params["rail_crown_radius_m"]),
+                         E_wheel=float(params["E_Pa"]), E_rail=float(params["E_Pa"]),
+                         nu_wheel=float(params["nu"]), nu_rail=float(params["nu"]))
+
+
+def make_model(params: dict) -> WheelRailNormalContact:
+    """The normal contact of four wheels (normal_model: hertz | hertz_filtered | winkler_strip)."""
+    return WheelRailNormalContact(_geometry(params), irregularity_from_parameters(params, "right"),
+                                  irregularity_from_parameters(params, "left"), model=str(params["normal_model"]),
+                                  damping=float(params["contact_damping_N_s_per_m"]))
+
+
+def make_tangential(params: dict) -> TangentialContact:
+    """The creep-force model (creep_law: none | linear | fastsim | she) with the friction coefficient."""
+    from contact_model.hertz import hertz_contact
+
+    unit = hertz_contact(_geometry(params), 1.0)
+    return TangentialContact(str(params["creep_law"]), float(params["friction_coefficient"]), float(params["E_Pa"]),
+                             float(params["nu"]), unit.a / unit.b)

@@ -1,38 +1,49 @@
-"""FMU adapter of the wheel-rail interface (model ``hertz``): normal contact with irregularities."""
+"""FMU adapter of the wheel-rail interface (``hertz``): normal contact, creep forces, rail irregularities."""
 from __future__ import annotations
 
 import numpy as np
 
 from contact_model.normal_contact import N_WHEELS
 from fmus.fmu_runtime import RailcosimSlave
-from fmus.wheel_rail.contact_parameters import default_parameters, make_model
+from fmus.wheel_rail.contact_parameters import default_parameters, make_model, make_tangential
+
+FMU_NAME = "hertz"
+FMU_ROLE = "wheel_rail"
+FMU_SUMMARY = "Hertz / filtered / Winkler-strip normal contact, Kalker creep forces, rail irregularities"
 
 INPUTS = (("wheel", "z", 0.0, "[m] wheel {i} contact point height, positive downward"),
           ("wheel", "vz", 0.0, "[m/s] wheel {i} contact point velocity, positive downward"),
           ("rail", "z", 0.0, "[m] rail displacement under wheel {i}, positive downward"),
           ("rail", "vz", 0.0, "[m/s] rail velocity under wheel {i}, positive downward"),
           ("wheel", "x", 0.0, "[m] position of wheel {i} along the track"),
-          ("wheel", "Fz_static", 115e3, "[N] static load of wheel {i}: sets the initial contact closure"))
+          ("wheel", "Fz_static", 115e3, "[N] static load of wheel {i}: sets the initial contact closure"),
+          ("wheel", "vx_slip", 0.0, "[m/s] longitudinal slip velocity of wheel {i} at the contact (xi = vx_slip/V)"),
+          ("wheel", "vy", 0.0, "[m/s] lateral slip velocity of wheel {i} at the contact (eta = vy/V)"),
+          ("wheel", "omega_z", 0.0, "[rad/s] spin of wheel {i} about the contact normal (phi = omega_z/V)"),
+          ("wheel", "V", 0.0, "[m/s] running speed of wheel {i} (0: no creep forces)"))
 OUTPUTS = (("Fz", "[N] normal contact force on wheel {i}, compression positive"),
+           ("Fx", "[N] longitudinal creep force on wheel {i}"),
+           ("Fy", "[N] lateral creep force on wheel {i}"),
+           ("Mz", "[N m] spin moment on wheel {i}"),
            ("penetration", "[m] wheel {i} penetration (negative: no contact)"),
            ("a", "[m] contact patch semi-axis along the track, wheel {i}"),
            ("b", "[m] contact patch lateral semi-axis, wheel {i}"),
            ("p0", "[Pa] peak contact pressure, wheel {i}"),
+           ("xi", "[1] longitudinal creepage, wheel {i}"),
+           ("eta", "[1] lateral creepage, wheel {i}"),
+           ("phi", "[1/m] spin creepage, wheel {i}"),
+           ("adhesion", "[1] share of the contact patch in stick, wheel {i}"),
            ("irregularity", "[m] rail irregularity depth under wheel {i}, positive downward"))
 
 
-FMU_NAME = "hertz"
-FMU_ROLE = "wheel_rail"
-FMU_SUMMARY = "Hertz normal contact with rail irregularities"
-
-
 class WheelRailInterface(RailcosimSlave):
-    """Hertz normal contact of four wheels on two rails, each rail with its own irregularity."""
+    """Normal and tangential contact of four wheels on two rails, each rail with its own irregularity."""
 
-    description = "railcosim wheel_rail hertz: Hertz normal contact with rail irregularities"
+    description = "railcosim wheel_rail hertz: normal contact (hertz|hertz_filtered|winkler_strip), creep forces, irregularities"
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        self.tangential = None
         for name, value in default_parameters().items():
             self.add_parameter(name, value, f"wheel-rail contact parameter {name}")
         for body, key, start, text in INPUTS:
@@ -43,6 +54,7 @@ class WheelRailInterface(RailcosimSlave):
                 self.add_output(f"wheel[{i}].{key}", text.format(i=i))
 
     def build_model(self):
+        self.tangential = make_tangential(self.params)  # stateless: not part of the FMU state
         return make_model(self.params)
 
     @staticmethod
@@ -50,9 +62,11 @@ class WheelRailInterface(RailcosimSlave):
         return [u[k * N_WHEELS:(k + 1) * N_WHEELS] for k in range(len(INPUTS))]
 
     def _outputs(self, u: np.ndarray, speed: np.ndarray) -> np.ndarray:
-        zw, vw, zr, vr, x, _ = self._split(u)
-        res = self.model.evaluate(zw, vw, zr, vr, x, speed)
-        return np.concatenate([res.force, res.penetration, res.a, res.b, res.p0, self.model.irregularity(x)])
+        zw, vw, zr, vr, x, _, vx_slip, vy, omega_z, V = self._split(u)
+        n = self.model.evaluate(zw, vw, zr, vr, x, speed)
+        t = self.tangential.evaluate(n.a, n.b, n.force, vx_slip, vy, omega_z, V)
+        return np.concatenate([n.force, t.Fx, t.Fy, t.Mz, n.penetration, n.a, n.b, n.p0, t.xi, t.eta, t.phi,
+                               t.adhesion, self.model.irregularity(x)])
 
     def initial_outputs(self, u):
         F_static = self._split(u)[5]
@@ -61,11 +75,10 @@ class WheelRailInterface(RailcosimSlave):
         return out
 
     def initialize(self, u):
-        zw, _, zr, _, x, F_static = self._split(u)
+        zw, _, zr, _, x, F_static = self._split(u)[:6]
         self.model.initialize(zw, zr, x, F_static)
         return self._outputs(u, np.zeros(N_WHEELS))
 
     def advance(self, t, h, u_start, u_end):
-        x_prev = self._split(self.u_prev)[4]
-        speed = (self._split(u_end)[4] - x_prev) / h
+        speed = (self._split(u_end)[4] - self._split(self.u_prev)[4]) / h
         return self._outputs(u_end, speed)
