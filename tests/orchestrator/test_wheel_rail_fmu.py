@@ -46,3 +46,19 @@ def test_contact_creep_cli_saturates_at_mu_n(capsys, tmp_path):
     rows = [r.split(",") for r in capsys.readouterr().out.splitlines() if r[:1].isdigit()]
     assert float(rows[-1][3]) == pytest.approx(-1.0, abs=1e-9)
     assert png.stat().st_size > 5000
+
+
+def test_tangential_scenario_couples_creep_forces_back_to_the_vehicle(built_fmus):
+    from orchestrator.execution import run_scenario
+    from orchestrator.observers import MemoryObserver
+    from orchestrator.scenario import DEFAULT_SCENARIO
+
+    scenario = load_scenario(DEFAULT_SCENARIO.parent / "tangential.toml", stop_time=0.12, overrides=["log.enabled=false"])
+    memory = MemoryObserver()
+    run_scenario(scenario, [memory])
+    Fy_out = memory.series("wheel_rail", "wheel[1].Fy")
+    Fy_in = memory.series("vehicle", "wheel[1].Fy")
+    assert np.all(np.isfinite(Fy_out)) and np.max(np.abs(Fy_out)) > 1.0  # the dip excites some lateral creep
+    assert np.max(np.abs(Fy_out)) < 0.01 * 115e3
+    assert np.allclose(Fy_in[1:], Fy_out[1:], atol=2.0)  # converged implicit coupling: what the vehicle got
+    assert memory.series("wheel_rail", "wheel[1].V")[-1] == pytest.approx(60 / 3.6)
