@@ -67,6 +67,14 @@ def balance_pythonfmu_module_dict(module_name: str) -> None:
         _BALANCING_REFERENCES.append(module.__dict__)
 
 
+def single_threaded_blas():
+    """Context limiting BLAS to one thread: the models' matrices are small (at most a few hundred
+    rows), and worker threads made model builds 10-60x slower on a loaded 2-core machine."""
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=1, user_api="blas")
+
+
 def copy_state(state: dict[str, Any]) -> dict[str, Any]:
     """An independent copy of a model state dict (numpy arrays and plain values)."""
     return {k: (v.copy() if isinstance(v, np.ndarray) else copy.deepcopy(v)) for k, v in state.items()}
@@ -160,7 +168,8 @@ class RailcosimSlave(Fmi2Slave):
             mode = self.params["input_interpolation"]
             if mode not in INTERPOLATION_MODES:
                 raise ValueError(f"parameter input_interpolation must be one of {INTERPOLATION_MODES}, got {mode!r}")
-            self.model = self.build_model()
+            with single_threaded_blas():
+                self.model = self.build_model()
         return self.model
 
     def get_real(self, vrs):

@@ -42,6 +42,7 @@ def check_builtin_parameters(scenario: Scenario) -> None:
     """Build each built-in FMU's FMI-free model from the scenario's parameters, so that a bad value
     (a missing profile file, a negative mass) is reported before the run with file and key."""
     from fmus.build import adapter_module
+    from fmus.fmu_runtime import single_threaded_blas
 
     problems = []
     for name, entry in scenario.fmus.items():
@@ -49,7 +50,8 @@ def check_builtin_parameters(scenario: Scenario) -> None:
             continue
         module = adapter_module(entry.builtin)
         try:
-            module.make_model(module.default_parameters() | entry.parameters)
+            with single_threaded_blas():
+                module.make_model(module.default_parameters() | entry.parameters)
         except (ValueError, KeyError, OSError) as exc:
             problems.append(f"{scenario.file}: fmus.{name}.parameters: {exc}")
     if problems:

@@ -77,9 +77,11 @@ def solve_reference(scenario: Scenario, rtol: float = 1e-9, atol: float = 1e-13)
     models = {}
     for role, name in roles.items():
         from fmus.build import adapter_module
+        from fmus.fmu_runtime import single_threaded_blas
 
         module = adapter_module(scenario.fmus[name].builtin)
-        models[role] = module.make_model(module.default_parameters() | scenario.fmus[name].parameters)
+        with single_threaded_blas():
+            models[role] = module.make_model(module.default_parameters() | scenario.fmus[name].parameters)
     vehicle, track, contact = models["vehicle"], models["track"], models["wheel_rail"]
     t0 = scenario.start_ns * 1e-9
     yv0 = vehicle.state["x"].copy()

@@ -14,13 +14,6 @@ from fmus.vehicle.flexible_bogie_model import (
     FlexibleBogie, build_bogie_fe, parameter_set, resolve_parameters, static_equilibrium,
 )
 from fmus.vehicle.modes import bogie_supported_modes, wheel_ring_frequencies, wheelset_free_modes
-from vehicle_blas_threads import single_blas_thread  # tests/fmus/vehicle/vehicle_blas_threads.py
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_blas_thread():
-    with single_blas_thread():
-        yield
 
 
 @pytest.fixture(scope="module")

@@ -10,14 +10,6 @@ import pytest
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
-from vehicle_blas_threads import single_blas_thread  # tests/fmus/vehicle/vehicle_blas_threads.py
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_blas_thread():
-    with single_blas_thread():
-        yield
-
 
 @pytest.fixture(scope="module")
 def fmu_path():

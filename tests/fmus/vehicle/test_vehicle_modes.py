@@ -12,13 +12,6 @@ import pytest
 from scipy.linalg import eigh
 
 from fmus.vehicle import cli
-from vehicle_blas_threads import single_blas_thread  # tests/fmus/vehicle/vehicle_blas_threads.py
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_blas_thread():
-    with single_blas_thread():
-        yield
 
 
 def parse(*argv):

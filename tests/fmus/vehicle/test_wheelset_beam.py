@@ -12,12 +12,6 @@ from scipy.linalg import eig, eigh
 from fmus.vehicle.wheelset_beam import (
     PHI, Material, Ring, ShaftSegment, assemble_wheelset, bending_element, uniform_free_free_frequencies,
 )
-from vehicle_blas_threads import single_blas_thread  # tests/fmus/vehicle/vehicle_blas_threads.py
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_blas_thread():
-    with single_blas_thread():
-        yield
 
 
 STEEL = Material(E=2.1e11, nu=0.3, rho=7850.0)
