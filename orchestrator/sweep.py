@@ -310,7 +310,7 @@ def run_cases(cases: list[Case], out_dir: str | Path | None, scheduler: str | No
         client = Client(scheduler)
     else:
         n = workers or max(1, min(len(cases), os.cpu_count() or 1))
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                                silence_logs=40)
         client = Client(cluster)
     results: dict[int, CaseResult] = {}
