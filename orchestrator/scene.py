@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -81,7 +82,9 @@ def irregularity_regions(params: dict, threshold: float = 0.05) -> list[tuple[st
         if not np.any(r > 0):
             continue
         deep = np.flatnonzero(r >= threshold * r.max())
-        label = f"{rail} rail: {irr.description.split('/')[-1]}, max depth {r.max() * 1e6:.1f} µm"
+        kind = params[f"irregularity.{rail}.kind"]
+        source = Path(str(params.get(f"irregularity.{rail}.file", ""))).name if kind == "file" else kind
+        label = f"{rail} rail: {source}, max depth {r.max() * 1e6:.1f} µm"
         regions.append((rail, float(x[deep[0]]), float(x[deep[-1]]), label))
     return regions
 
