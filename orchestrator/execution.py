@@ -182,8 +182,7 @@ def run_scenario(scenario: Scenario, observers: list[Observer] = ()) -> RunSumma
             np.maximum(peaks_hi, scheme.Y[cut], out=peaks_hi)
             for o in started:
                 o.on_step(t_ns, values(), report)
-        names = [f"{src}.{wiring.outputs[src][i - wiring.offsets[src]]}" for i in cut
-                 for src in wiring.order if wiring.offsets[src] <= i < wiring.offsets[src] + len(wiring.outputs[src])]
+        names = [wiring.output_label(i) for i in cut]
         summary = RunSummary(
             wall_seconds=time.perf_counter() - wall0, steps=scenario.n_steps, total_iterations=total_iter,
             max_iterations=max_iter, seconds_inside_fmus=sum(s.seconds_inside for s in slaves.values()),

@@ -32,6 +32,13 @@ class Wiring:
     def n_outputs(self) -> int:
         return sum(len(v) for v in self.outputs.values())
 
+    def output_label(self, index: int) -> str:
+        """'instance.variable' of a global output index."""
+        for name in self.order:
+            if self.offsets[name] <= index < self.offsets[name] + len(self.outputs[name]):
+                return f"{name}.{self.outputs[name][index - self.offsets[name]]}"
+        raise IndexError(index)
+
     def backward_sources(self) -> np.ndarray:
         """Global output indices read by an instance that runs before (or is) the source: the cut of the loop."""
         rank = {name: k for k, name in enumerate(self.order)}
