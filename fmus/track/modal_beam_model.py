@@ -211,10 +211,14 @@ class ModalBeamTrack:
     """Two identical rails (right: wheels 1, 3; left: wheels 2, 4), each the same FE model, reduced modally.
 
     Subclasses (or callers) give the FE matrices (K, M, C) of one rail with its supports, the mesh and
-    the modal cut-off. ``state``: 'x' flat (2 rails x 2 n_modes: [q, q']) plus the last loads 'F',
-    positions 'xw' (and 'x_prev' at the start of the last step of length 'h'), wheel speeds 'v' and the
-    rate of the quasi-static correction 'corr_rate' (so the
-    state is complete for rollback).
+    the modal cut-off. The reduced first-order system y' = A y + B Phi(x)^T F, y = [q, q'], is
+    diagonalised once, y = V s (complex modes of the damped reduced system, eigenvalues lam): each
+    step is then exact and elementwise, s1 = e^(lam h) s0 + g0 b0 + g1 (b1 - b0) for the modal input
+    b linear across the step, with no dense matrix product (nothing for BLAS threads to contend for).
+
+    ``state``: 'x' flat real (2 rails x [Re s, Im s]) plus the last loads 'F', positions 'xw' (and
+    'x_prev' at the start of the last step of length 'h'), wheel speeds 'v' and the rate of the
+    quasi-static correction 'corr_rate': complete for rollback.
     """
 
     def __init__(self, mesh: BeamMesh, K: np.ndarray, M: np.ndarray, C: np.ndarray, cutoff_hz: float,
@@ -249,15 +253,23 @@ class ModalBeamTrack:
         B = np.zeros((2 * n, n))
         B[n:] = np.eye(n)
         self.A, self.B = A, B
+        self.lam, V = np.linalg.eig(A)
+        Vinv = np.linalg.inv(V)
+        self.V = V
+        # per rail DOF: displacement and velocity read-outs of the complex coordinates, and the
+        # complex-coordinate input of a unit force on that DOF (nr, 3, 2n)
+        self._readout = np.stack([self.Phi_rail @ V[:n], self.Phi_rail @ V[n:], self.Phi_rail @ Vinv[:, n:].T], axis=1)
         self._steps: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-        self._kin_cache: dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-        self.state = {"x": np.zeros(2 * 2 * n), "F": np.zeros(N_WHEELS), "xw": np.zeros(N_WHEELS),
+        self._kin_cache: dict[bytes, tuple] = {}
+        self.state = {"x": np.zeros(2 * 4 * n), "F": np.zeros(N_WHEELS), "xw": np.zeros(N_WHEELS),
                       "x_prev": np.zeros(N_WHEELS), "h": np.zeros(1), "v": np.zeros(N_WHEELS),
                       "corr_rate": np.zeros(N_WHEELS)}
 
     # ----------------------------------------------------------------- modal evaluation
-    def _kinematics(self, x) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(phi (nx, n_modes), dphi/dx, quasi-static flexibility matrix between the positions (nx, nx)).
+    def _kinematics(self, x) -> tuple[np.ndarray, ...]:
+        """(cq, cv, dcq, psi (each nx x 2n complex), G (nx x nx)) at positions x: displacement and velocity
+        read-outs of the complex coordinates, d cq/dx, the input vectors, and the quasi-static
+        flexibility between the positions.
 
         A pure function of x, cached for the last few position sets (positions repeat across the
         coupling iterations of a step, and between a step's end and the next step's start)."""
@@ -267,8 +279,9 @@ class ModalBeamTrack:
         if hit is not None:
             return hit
         dofs, N, dN = self.mesh.interpolation(x)
-        P = self.Phi_rail[dofs]  # (nx, 4, n)
-        phi, dphi = np.einsum("wi,win->wn", N, P), np.einsum("wi,win->wn", dN, P)
+        P = self._readout[dofs]  # (nx, 4, 3, 2n)
+        cq, cv, psi = np.einsum("wi,wikn->kwn", N, P)
+        dcq = np.einsum("wi,win->wn", dN, P[:, :, 0])
         G = np.diag(self.mesh.internal_compliance(x))
         if self.R is not None:
             Rb = self.R[dofs[:, None, :, None], dofs[None, :, None, :]]  # (nx, nx, 4, 4)
@@ -276,26 +289,36 @@ class ModalBeamTrack:
             G = G + np.where(rails[:, None] == rails[None, :], np.einsum("ia,ijab,jb->ij", N, Rb, N), 0.0)
         if len(self._kin_cache) >= 6:
             self._kin_cache.pop(next(iter(self._kin_cache)))
-        self._kin_cache[key] = (phi, dphi, G)
-        return phi, dphi, G
+        hit = (cq, cv, dcq, psi, G)
+        self._kin_cache[key] = hit
+        return hit
 
     def mode_values(self, x) -> tuple[np.ndarray, np.ndarray]:
-        """Mode shapes (len(x), n_modes) and their x-derivatives at rail positions x."""
-        phi, dphi, _ = self._kinematics(x)
-        return phi, dphi
+        """Real mode shapes (len(x), n_modes) and their x-derivatives at rail positions x."""
+        dofs, N, dN = self.mesh.interpolation(x)
+        P = self.Phi_rail[dofs]
+        return np.einsum("wi,win->wn", N, P), np.einsum("wi,win->wn", dN, P)
 
     def generalized_forces(self, x: np.ndarray, F: np.ndarray) -> np.ndarray:
-        """Modal forces (2 rails, n_modes) of loads F at wheel positions x (wheel i on rail WHEEL_RAIL[i])."""
-        phi, _, _ = self._kinematics(x)
+        """Modal forces Phi(x)^T F (2 rails, n_modes) of loads F at wheel positions x."""
+        phi, _ = self.mode_values(x)
         pf = phi * np.asarray(F, float)[:, None]
         return np.stack([pf[0::2].sum(axis=0), pf[1::2].sum(axis=0)])
+
+    def _inputs(self, x: np.ndarray, F: np.ndarray) -> np.ndarray:
+        """Complex-coordinate inputs (2 rails, 2n) of loads F at wheel positions x (wheel i on rail i % 2)."""
+        psi = self._kinematics(x)[3] * np.asarray(F, float)[:, None]
+        return np.stack([psi[0::2].sum(axis=0), psi[1::2].sum(axis=0)])
 
     def correction(self, x: np.ndarray, F: np.ndarray) -> np.ndarray:
         """Quasi-static part of the displacement under each wheel (m): residual flexibility of the truncated
         modes between the wheels of a rail plus the element-internal compliance under each wheel
         (wheels on one rail are assumed in different elements: elements shorter than the wheelbase)."""
-        _, _, G = self._kinematics(x)
-        return G @ np.asarray(F, float)
+        return self._kinematics(x)[4] @ np.asarray(F, float)
+
+    def modal_coordinates(self, y: np.ndarray) -> np.ndarray:
+        """Real modal coordinates [q, q'] (2 rails, 2 n_modes) of a state vector y."""
+        return (self._complex(y) @ self.V.T).real
 
     def flexibility(self, x: float) -> float:
         """Exact static point flexibility (m/N) of one rail at x from the full FE (no modal truncation)."""
@@ -310,71 +333,72 @@ class ModalBeamTrack:
         return float(f @ u + self.mesh.internal_compliance([x])[0])
 
     # ----------------------------------------------------------------- TrackModel protocol
-    def _split(self, y: np.ndarray) -> np.ndarray:
-        return np.asarray(y).reshape(2, 2 * self.n_modes)
+    def _complex(self, y: np.ndarray) -> np.ndarray:
+        Y = np.asarray(y).reshape(2, 2, 2 * self.n_modes)
+        return Y[:, 0] + 1j * Y[:, 1]
+
+    @staticmethod
+    def _real(S: np.ndarray) -> np.ndarray:
+        return np.stack([S.real, S.imag], axis=1).ravel()
 
     def initialize(self, x: np.ndarray, F: np.ndarray) -> None:
         """Static equilibrium under loads F (N) at wheel positions x (m), track at rest."""
         x, F = np.asarray(x, float), np.asarray(F, float)
-        q = self.generalized_forces(x, F) / self.omega2
-        Y = np.zeros((2, 2 * self.n_modes))
-        Y[:, :self.n_modes] = q
-        self.state = {"x": Y.ravel(), "F": F.copy(), "xw": x.copy(), "x_prev": x.copy(), "h": np.zeros(1),
+        S = -self._inputs(x, F) / self.lam
+        self.state = {"x": self._real(S), "F": F.copy(), "xw": x.copy(), "x_prev": x.copy(), "h": np.zeros(1),
                       "v": np.zeros(N_WHEELS), "corr_rate": np.zeros(N_WHEELS)}
 
     def derivative(self, t: float, y: np.ndarray, x: np.ndarray, F: np.ndarray) -> np.ndarray:
         """d state['x']/dt for wheel positions x and loads F (the modal part; see rail for the rest)."""
-        Y = self._split(y)
-        dY = Y @ self.A.T
-        dY[:, self.n_modes:] += self.generalized_forces(x, F)
-        return dY.ravel()
+        return self._real(self.lam * self._complex(y) + self._inputs(x, F))
 
     def rail(self, y: np.ndarray, x: np.ndarray, F: np.ndarray | None = None,
              v: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Rail displacement (m) and its rate (m/s) under each wheel for modal state y at positions x.
 
         The quasi-static correction uses loads F (default: the last loads given to initialize/advance,
-        state['F']). The rate is the material rate phi(x) q' plus the convective one: at the end of a
-        step (x = state['xw'], v not given) the change of the mode shapes over the step,
+        state['F']). The rate is the material rate plus the convective one: at the end of a step
+        (x = state['xw'], v not given) the change of the mode shapes over the step,
         (phi(x1) - phi(x0)) q / h, and of the correction, consistent with the displacements at both
         ends of the step even where dphi/dx jumps (element nodes, sleepers); otherwise v dphi/dx q
         with the wheel speeds v (default state['v']).
         """
         x = np.asarray(x, float)
         F = self.state["F"] if F is None else np.asarray(F, float)
-        Y = self._split(y)
-        n = self.n_modes
-        phi, dphi, G = self._kinematics(x)
-        q, qd = Y[WHEEL_RAIL, :n], Y[WHEEL_RAIL, n:]
-        z = np.einsum("wn,wn->w", phi, q) + G @ F
+        S = self._complex(y)[WHEEL_RAIL[np.arange(len(x)) % N_WHEELS]]
+        cq, cv, dcq, _, G = self._kinematics(x)
+        z = np.einsum("wn,wn->w", cq, S).real + G @ F
         h = float(self.state["h"][0])
         if v is None and h > 0 and np.array_equal(x, self.state["xw"]):
-            phi0, _, _ = self._kinematics(self.state["x_prev"])
-            conv = np.einsum("wn,wn->w", phi - phi0, q) / h
+            cq0 = self._kinematics(self.state["x_prev"])[0]
+            conv = np.einsum("wn,wn->w", cq - cq0, S).real / h
         else:
             v = self.state["v"] if v is None else np.asarray(v, float)
-            conv = v * np.einsum("wn,wn->w", dphi, q)
-        vz = np.einsum("wn,wn->w", phi, qd) + conv + self.state["corr_rate"]
+            conv = v * np.einsum("wn,wn->w", dcq, S).real
+        vz = np.einsum("wn,wn->w", cv, S).real + conv + self.state["corr_rate"]
         return z, vz
 
-    def step_matrices(self, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(Phi^T, (G0 - G1)^T, G1^T) of the exact first-order-hold step h (cached per h)."""
+    def step_coefficients(self, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(e^(lam h), g0, g1) of the exact step with inputs linear across it (cached per h):
+        g0 = (e^(lam h) - 1)/lam, g1 = (e^(lam h) - 1 - lam h)/(lam^2 h) (series where lam h is small)."""
         if h not in self._steps:
-            from fmus.lti_integrator import FirstOrderHoldIntegrator
-
-            Ph, G0, G1 = FirstOrderHoldIntegrator(self.A, self.B).matrices(h)
-            self._steps[h] = (np.ascontiguousarray(Ph.T), np.ascontiguousarray((G0 - G1).T), np.ascontiguousarray(G1.T))
+            xh = self.lam * h
+            em1 = np.expm1(xh)
+            small = np.abs(xh) < 1e-2
+            g1 = np.where(small, h * (0.5 + xh / 6 + xh**2 / 24 + xh**3 / 120 + xh**4 / 720),
+                          (em1 - xh) / np.where(small, 1.0, xh) ** 2 * h)
+            g0 = np.where(small, h * (1 + xh / 2 + xh**2 / 6 + xh**3 / 24 + xh**4 / 120), em1 / np.where(small, 1.0, self.lam))
+            self._steps[h] = (em1 + 1, g0, g1)
         return self._steps[h]
 
     def advance(self, t: float, h: float, x0: np.ndarray, x1: np.ndarray, F0: np.ndarray, F1: np.ndarray) -> None:
-        """Advance by h (s) with positions and loads linear from (x0, F0) to (x1, F1): generalised forces
-        linear across the step, integrated exactly."""
+        """Advance by h (s) with positions and loads linear from (x0, F0) to (x1, F1): the modal inputs
+        are taken linear across the step and integrated exactly."""
         x0, x1, F0, F1 = (np.asarray(a, float) for a in (x0, x1, F0, F1))
-        PhT, GdT, G1T = self.step_matrices(float(h))
-        Y = self._split(self.state["x"])
-        q0, q1 = self.generalized_forces(x0, F0), self.generalized_forces(x1, F1)
-        Y = Y @ PhT + q0 @ GdT + q1 @ G1T
-        self.state = {"x": Y.ravel(), "F": F1.copy(), "xw": x1.copy(), "x_prev": x0.copy(), "h": np.array([float(h)]),
+        E, g0, g1 = self.step_coefficients(float(h))
+        b0, b1 = self._inputs(x0, F0), self._inputs(x1, F1)
+        S = E * self._complex(self.state["x"]) + g0 * b0 + g1 * (b1 - b0)
+        self.state = {"x": self._real(S), "F": F1.copy(), "xw": x1.copy(), "x_prev": x0.copy(), "h": np.array([float(h)]),
                       "v": (x1 - x0) / h, "corr_rate": (self.correction(x1, F1) - self.correction(x0, F0)) / h}
 
     # ----------------------------------------------------------------- frequency domain
@@ -423,7 +447,7 @@ class ModalBeamTrack:
             phi, _ = self.mode_values([x])
             phi = phi[0]
             res = gcc + (N[0] @ self.R[np.ix_(dofs[0], dofs[0])] @ N[0] if self.R is not None else 0.0)
-            lam, V = np.linalg.eig(self.A)  # complex modes of the reduced first-order system
+            lam, V = self.lam, self.V  # complex modes of the reduced first-order system
             n = self.n_modes
             left = np.concatenate([phi, np.zeros(n)]) @ V
             right = np.linalg.solve(V, np.concatenate([np.zeros(n), phi]))

@@ -98,7 +98,7 @@ def test_modal_static_response_with_correction_equals_the_full_fe(track):
     u = solve(track.K, f, assume_a="pos")
     exact = np.array([N[k] @ u[dofs[k]] for k in range(2)]) + track.mesh.internal_compliance(x[[0, 2]]) * F[[0, 2]]
     assert z[[0, 2]] == pytest.approx(exact, rel=1e-9)
-    assert np.all(vz == 0)
+    assert np.abs(vz).max() < 1e-10  # at rest (round-off of the complex modal read-out)
     assert z[[1, 3]] == pytest.approx([0.0, 0.0], abs=1e-15)  # the left rail is unloaded
     modal_only = z[[0, 2]] - track.correction(x, F)[[0, 2]]
     assert np.all(np.abs(modal_only / exact - 1) > 0.02)
@@ -221,3 +221,27 @@ def test_off_track_wheel_and_bad_parameters_are_refused(track):
         track.initialize(np.array([30.0, 30.0, 28.2, 28.2]), np.full(4, 1e5))
     with pytest.raises(ValueError, match="n_bays"):
         DiscreteBeamTrack({"n_bays": 0.0})
+
+
+def test_diagonal_modal_step_equals_van_loans_first_order_hold_exponential():
+    """Independent reference: the real augmented-matrix exponential of fmus.lti_integrator for
+    [q, q']' = A [q, q'] + B p(t), p linear across the step; the complex diagonal step agrees to 1e-9."""
+    from fmus.lti_integrator import FirstOrderHoldIntegrator
+
+    m = DiscreteBeamTrack(SHORT | {"cutoff_frequency_Hz": 1500.0, "elements_per_bay": 4.0})
+    ref = FirstOrderHoldIntegrator(m.A, m.B)
+    x0 = np.array([8.0, 8.1, 6.2, 6.3])
+    F0 = np.array([115e3, 90e3, 120e3, 100e3])
+    m.initialize(x0, F0)
+    y = m.modal_coordinates(m.state["x"])
+    for h in (1e-5, 2e-4):
+        for k in range(3):
+            xa, xb = x0 + 0.01 * k, x0 + 0.01 * (k + 1)
+            Fa, Fb = F0 * (1 + 0.05 * k), F0 * (1 + 0.05 * (k + 1))
+            pa, pb = m.generalized_forces(xa, Fa), m.generalized_forces(xb, Fb)
+            y = np.stack([ref.step(y[r], pa[r], pb[r], h) for r in range(2)])
+            m.advance(0.0, h, xa, xb, Fa, Fb)
+            got = m.modal_coordinates(m.state["x"])
+            assert np.abs(got - y).max() < 1e-9 * np.abs(y).max()
+        x0 = xb
+        F0 = Fb
