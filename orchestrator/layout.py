@@ -10,7 +10,6 @@ checks them against a real log.
 from __future__ import annotations
 
 import json
-from importlib import resources
 from pathlib import Path
 
 LAYOUT_FILE = "foxglove_layout.json"
@@ -18,7 +17,7 @@ LAYOUT_FILE = "foxglove_layout.json"
 
 def layout_text() -> str:
     """The shipped layout JSON text."""
-    return resources.files("orchestrator").joinpath(LAYOUT_FILE).read_text(encoding="utf-8")
+    return (Path(__file__).resolve().parent / LAYOUT_FILE).read_text(encoding="utf-8")  # package data
 
 
 def load_layout() -> dict:
