@@ -634,7 +634,13 @@ def write_report(cfg: StudyConfig, res: StudyResult, runs: dict, timing: dict) -
         "track with periodically varying parameters; this study runs the rigid bogie (frame and wheelset bounce, "
         "pitch, roll) on a two-mass lumped track under each wheel whose support stiffness varies by 8.46 % between "
         "sleeper and mid-span. The steady-state sleeper-passing amplitude therefore comes from a different, much "
-        "simpler track: its size here is the measured one above, not the paper's.",
+        "simpler track: its size here is the measured one above, not the paper's"
+        + (f" (it grows from {_kn(res.measures[0].sleeper_amplitude_N)} at {res.measures[0].speed_kmh:g} km/h to "
+           f"{_kn(res.measures[-1].sleeper_amplitude_N)} at {res.measures[-1].speed_kmh:g} km/h as the sleeper-passing "
+           f"frequency v/0.6 m approaches the track's resonance). Where the paper finds the crack's negative peaks "
+           f"smaller than the sleeper-passing amplitude, the ratio measured here is "
+           + ", ".join(f"{x.negative_peak_N / x.sleeper_amplitude_N:.2f} at {x.speed_kmh:g} km/h" for x in res.measures)
+           + "." if res.measures else "."),
         "The lumped track puts an effective rail mass on the Hertz spring with no contact damping, so a sharp dip "
         "rings at the wheel–rail contact resonance (≈1 kHz): the force oscillates around the static load a few "
         "times within the first tens of millimetres after the mouth. That is why the raw first exceedance can lie "
