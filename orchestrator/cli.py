@@ -35,13 +35,15 @@ def cmd_run(args) -> int:
     from orchestrator.execution import default_log_path, run_scenario
     from orchestrator.mcap_log import McapObserver
     from orchestrator.observers import ProgressObserver
+    from orchestrator.scene import SceneObserver
 
     scenario = _load(args, out=args.out)
     observers = []
     log_path = None
     if scenario.log.enabled:
         log_path = default_log_path(scenario)
-        observers.append(McapObserver(log_path, scenario.log.flush_every_steps, scenario.log.iterations))
+        mcap = McapObserver(log_path, scenario.log.flush_every_steps, scenario.log.iterations)
+        observers += [mcap, SceneObserver(mcap, scenario)]  # the 3D scene rides on the same writer
     if not args.no_progress:
         observers.append(ProgressObserver())
     try:
@@ -138,6 +140,12 @@ FEATURE_COMMANDS = (
      "point receptance, static stiffness and resonances of a track model"),
     ("fit-lumped", "fmus.track.cli", "add_fit_arguments", "run_fit",
      "fit the lumped_periodic track to the receptance of another track model"),
+    ("reproduce", "orchestrator.reproduce_cli", "add_reproduce_arguments", "run_reproduce",
+     "reproduce the source paper's study: Part I, dynamic runs over the crack, figures and report"),
+    ("layout", "orchestrator.reproduce_cli", "add_layout_arguments", "run_layout",
+     "write the Foxglove layout for replaying railcosim MCAP logs"),
+    ("sweep", "orchestrator.reproduce_cli", "add_sweep_arguments", "run_sweep",
+     "run a grid of scenarios on Dask: one MCAP per case and a summary table"),
 )
 
 
