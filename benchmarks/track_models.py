@@ -2,8 +2,9 @@
 
 Table 1: wall seconds per simulated second of each track model inside the default scenario
 (orchestrator.execution.run_scenario, log disabled, a MemoryObserver, implicit coupling with
-IQN-ILS at the default 1e-4 s step), short stop time; also the coupling iterations per step and the
-build time of the FMI-free model (eigen-solve and step matrices, paid once per instantiation).
+IQN-ILS at the default 1e-4 s step): the stepping cost from runs of T and 3T (default T = 0.02 s),
+the fixed cost (instantiation and initialisation, incl. the eigen-solve) apart; also the coupling
+iterations per step, the build time of the FMI-free model and its cost per step alone.
 
 Table 2: discrete_beam alone (FMI-free), per macro step of 1e-4 s with four moving wheels
 (advance + outputs), and its build time, against the modal cut-off and the number of bays, plus the
@@ -35,17 +36,21 @@ from orchestrator.scenario import load_scenario
 stop_time, repeat, overrides = float(sys.argv[1]), int(sys.argv[2]), sys.argv[3:]
 rows = []
 for _ in range(repeat):
-    scenario = load_scenario(stop_time=stop_time, overrides=["log.enabled=false", *overrides])
-    t0 = time.perf_counter()
-    summary = run_scenario(scenario, [MemoryObserver()])
-    rows.append(((time.perf_counter() - t0) / stop_time, summary.total_iterations / summary.steps))
+    row = []
+    for T in (stop_time, 3 * stop_time):
+        scenario = load_scenario(stop_time=T, overrides=["log.enabled=false", *overrides])
+        t0 = time.perf_counter()
+        summary = run_scenario(scenario, [MemoryObserver()])
+        row += [time.perf_counter() - t0, summary.total_iterations / summary.steps]
+    rows.append(row)
 print(json.dumps(rows))
 """
 
 
-def scenario_cost(overrides: list[str], stop_time: float, repeat: int) -> tuple[float, float]:
-    """(median wall s per simulated s, median coupling iterations per step) of the default scenario,
-    measured in a fresh interpreter (FMUs built beforehand, so a build is never timed)."""
+def scenario_cost(overrides: list[str], stop_time: float, repeat: int) -> tuple[float, float, float]:
+    """Default scenario with ``overrides``, in a fresh interpreter (FMUs built beforehand, never timed):
+    (median wall s per simulated s of stepping, median fixed cost s (instantiation, initialisation),
+    median coupling iterations per step), from runs of T and 3T simulated seconds."""
     import json
     import subprocess
 
@@ -58,7 +63,9 @@ def scenario_cost(overrides: list[str], stop_time: float, repeat: int) -> tuple[
     if proc.returncode != 0:
         raise RuntimeError(f"scenario run {overrides} failed:\n{proc.stderr[-2000:]}")
     rows = json.loads(proc.stdout.strip().splitlines()[-1])
-    return statistics.median(r[0] for r in rows), statistics.median(r[1] for r in rows)
+    marginal = [(r[2] - r[0]) / (2 * stop_time) for r in rows]
+    fixed = [r[0] - m * stop_time for r, m in zip(rows, marginal)]
+    return statistics.median(marginal), statistics.median(fixed), statistics.median(r[3] for r in rows)
 
 
 def model_cost(track: str, overrides: dict, repeat: int, steps: int = 300) -> tuple[float, float, int]:
@@ -96,11 +103,11 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     print(f"Table 1: default scenario (stop {args.stop_time:g} s, step 1e-4 s, implicit/IQN-ILS), median of {args.repeat}")
-    print(f"{'track':<16} {'wall s / sim s':>15} {'iter/step':>10} {'build s':>9} {'µs/step alone':>14} {'modes':>6}")
+    print(f"{'track':<16} {'wall s / sim s':>15} {'fixed s':>8} {'iter/step':>10} {'build s':>9} {'µs/step alone':>14} {'modes':>6}")
     for track in TRACKS:
-        wall, it = scenario_cost([f'fmus.track.fmu="{track}"'], args.stop_time, args.repeat)
+        wall, fixed, it = scenario_cost([f'fmus.track.fmu="{track}"'], args.stop_time, args.repeat)
         build, us, n = model_cost(track, {}, args.repeat)
-        print(f"{track:<16} {wall:>15.1f} {it:>10.2f} {build:>9.3f} {us:>14.0f} {n or '-':>6}")
+        print(f"{track:<16} {wall:>15.1f} {fixed:>8.2f} {it:>10.2f} {build:>9.3f} {us:>14.0f} {n or '-':>6}")
 
     print()
     print(f"Table 2: discrete_beam vs modal cut-off and bays (8 elements per bay), median of {args.repeat}")
@@ -113,7 +120,7 @@ def main(argv=None) -> int:
             line = f"{bays:>5} {cutoff:>11.0f} {n:>6} {build:>9.3f} {us:>14.0f}"
             if not args.no_variants_in_scenario:
                 ov = ['fmus.track.fmu="discrete_beam"'] + [f"fmus.track.parameters.{k}={v!r}" for k, v in params.items()]
-                wall, _ = scenario_cost(ov, args.stop_time, args.repeat)
+                wall, _, _ = scenario_cost(ov, args.stop_time, args.repeat)
                 line += f" {wall:>15.1f}"
             print(line)
     return 0

@@ -119,22 +119,20 @@ def element_foundation(L: float, P: float, k: float) -> np.ndarray:
 def clamped_compliance(sec: BeamSection, L: float, a) -> np.ndarray:
     """Deflection per unit load under a point load at distance a from node 1 of an element of length L
     clamped at both nodes (exact Timoshenko: the element split at the load into two exact sub-elements,
-    the 2 x 2 stiffness of the load point inverted)."""
+    the 2 x 2 stiffness of the load point inverted); 0 at the nodes."""
     a = np.atleast_1d(np.asarray(a, float))
-    out = np.zeros_like(a)
-    ok = (a > 1e-9 * L) & (a < L * (1 - 1e-9))
-    if not np.any(ok):
-        return out
-    aa, bb = a[ok], L - a[ok]
-    inf = math.isinf(sec.kGA)
-    Pa = 0.0 if inf else 12 * sec.EI / (sec.kGA * aa * aa)
-    Pb = 0.0 if inf else 12 * sec.EI / (sec.kGA * bb * bb)
-    ca, cb = sec.EI / ((1 + Pa) * aa**3), sec.EI / ((1 + Pb) * bb**3)
-    k11 = 12 * (ca + cb)
-    k12 = -6 * aa * ca + 6 * bb * cb
-    k22 = (4 + Pa) * aa * aa * ca + (4 + Pb) * bb * bb * cb
-    out[ok] = k22 / (k11 * k22 - k12 * k12)
-    return out
+    aa = np.clip(a, 1e-9 * L, L * (1 - 1e-9))
+    bb = L - aa
+    if math.isinf(sec.kGA):
+        g = aa**3 * bb**3 / (3 * sec.EI * L**3)
+    else:
+        Pa, Pb = 12 * sec.EI / (sec.kGA * aa * aa), 12 * sec.EI / (sec.kGA * bb * bb)
+        ca, cb = sec.EI / ((1 + Pa) * aa**3), sec.EI / ((1 + Pb) * bb**3)
+        k11 = 12 * (ca + cb)
+        k12 = 6 * (bb * cb - aa * ca)
+        k22 = (4 + Pa) * aa * aa * ca + (4 + Pb) * bb * bb * cb
+        g = k22 / (k11 * k22 - k12 * k12)
+    return np.where((a <= 1e-9 * L) | (a >= L * (1 - 1e-9)), 0.0, g)
 
 
 class BeamMesh:
@@ -147,6 +145,11 @@ class BeamMesh:
         self.n_dof = 2 * self.n_nodes
         self.P = sec.phi(le)
         self.Ke, self.Me = element_stiffness(sec, le), element_mass(sec, le)
+        # the cubic shape functions and their x-derivatives as [1, xi, xi^2, xi^3] @ coefficients (fast path)
+        xs = np.array([0.0, 1 / 3, 2 / 3, 1.0])
+        vander = xs[:, None] ** np.arange(4)
+        self._cw = np.linalg.solve(vander, shape_w(xs, le, self.P))
+        self._cdw = np.linalg.solve(vander, shape_w_dx(xs, le, self.P))
 
     @property
     def x_nodes(self) -> np.ndarray:
@@ -156,11 +159,11 @@ class BeamMesh:
         """Element index and local coordinate xi in [0, 1] of positions x; ValueError off the rail."""
         x = np.atleast_1d(np.asarray(x, float))
         s = (x - self.x_start) / self.le
-        if np.any(s < -1e-9) or np.any(s > self.n_el + 1e-9):
+        if s.min() < -1e-9 or s.max() > self.n_el + 1e-9:
             bad = x[(s < -1e-9) | (s > self.n_el + 1e-9)]
             raise ValueError(f"wheel position(s) {bad} m outside the modelled rail [{self.x_start:g}, {self.x_end:g}] m: "
                              "extend the track (parameters track_start_x_m / n_bays or track_length_m)")
-        e = np.clip(np.floor(s).astype(int), 0, self.n_el - 1)
+        e = np.minimum(np.maximum(s.astype(int), 0), self.n_el - 1)  # s >= -1e-9: truncation is floor
         return e, s - e
 
     def dofs(self, e: np.ndarray) -> np.ndarray:
@@ -170,7 +173,8 @@ class BeamMesh:
     def interpolation(self, x) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(dofs (n,4), N (n,4), dN/dx (n,4)) for the rail displacement at positions x."""
         e, xi = self.locate(x)
-        return self.dofs(e), shape_w(xi, self.le, self.P), shape_w_dx(xi, self.le, self.P)
+        powers = xi[:, None] ** np.arange(4)
+        return 2 * e[:, None] + np.arange(4), powers @ self._cw, powers @ self._cdw
 
     def internal_compliance(self, x) -> np.ndarray:
         """g_cc at positions x (m/N)."""
@@ -280,8 +284,10 @@ class ModalBeamTrack:
             return hit
         dofs, N, dN = self.mesh.interpolation(x)
         P = self._readout[dofs]  # (nx, 4, 3, 2n)
-        cq, cv, psi = np.einsum("wi,wikn->kwn", N, P)
-        dcq = np.einsum("wi,win->wn", dN, P[:, :, 0])
+        nx, m2 = len(x), P.shape[-1]
+        r = np.matmul(N[:, None, :], P.reshape(nx, 4, 3 * m2)).reshape(nx, 3, m2)
+        cq, cv, psi = r[:, 0], r[:, 1], r[:, 2]
+        dcq = np.matmul(dN[:, None, :], P[:, :, 0]).reshape(nx, m2)
         G = np.diag(self.mesh.internal_compliance(x))
         if self.R is not None:
             Rb = self.R[dofs[:, None, :, None], dofs[None, :, None, :]]  # (nx, nx, 4, 4)

@@ -53,14 +53,17 @@ def make_track(track: str, overrides: dict[str, float] | None = None):
         if key not in params:
             raise ValueError(f"track model {track} has no parameter {key!r}; valid: {', '.join(params)}")
     params = params | {k: float(v) for k, v in (overrides or {}).items()}
-    if track == "lumped_periodic":
-        from fmus.track.lumped_periodic_model import LumpedPeriodicTrack
-        return LumpedPeriodicTrack(params)
-    if track == "discrete_beam":
-        from fmus.track.discrete_beam_model import DiscreteBeamTrack
-        return DiscreteBeamTrack(params)
+    from threadpoolctl import threadpool_limits
+
+    from fmus.track.discrete_beam_model import DiscreteBeamTrack
+    from fmus.track.lumped_periodic_model import LumpedPeriodicTrack
     from fmus.track.winkler_model import WinklerTrack
-    return WinklerTrack(params)
+
+    cls = {"lumped_periodic": LumpedPeriodicTrack, "discrete_beam": DiscreteBeamTrack, "winkler": WinklerTrack}[track]
+    # one BLAS thread: the eigen-solve of a few hundred DOFs gains nothing from threads and lost 10x on a
+    # busy 2-core machine (the FMU runtime limits its model builds the same way)
+    with threadpool_limits(limits=1, user_api="blas"):
+        return cls(params)
 
 
 def _kind(model) -> str:
