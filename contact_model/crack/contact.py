@@ -158,13 +158,11 @@ def solve(prob: Problem, contact: np.ndarray, stick: np.ndarray, closed: np.ndar
     cstick = np.zeros(nc, dtype=bool) if cstick is None or prob.mu_faces == 0 else cstick & closed
     sgn = np.zeros(ns)
     csgn = np.zeros(nc)
-    seen = set()
     for it in range(1, max_iterations + 1):
         if not contact.any():
             contact[np.argmin(prob.gap_surface)] = True
         f, delta, drho = _solve_sets(prob, contact, stick, sgn, closed, cstick, csgn)
         new = _sets(prob, f, delta, drho)
-        key = tuple(np.packbits(s).tobytes() for s in (contact, stick, closed, cstick)) + (np.sign(sgn[contact & ~stick]).tobytes(),)
         same = (np.array_equal(new[0], contact) and np.array_equal(new[1], stick) and np.array_equal(new[3], closed)
                 and np.array_equal(new[4], cstick)
                 and np.array_equal(new[2][contact & ~stick], sgn[contact & ~stick])
@@ -173,9 +171,6 @@ def solve(prob: Problem, contact: np.ndarray, stick: np.ndarray, closed: np.ndar
             h, dv, g, dw, _zeta, _pt = new[6]
             return Solution(f[:ns], f[ns:2 * ns], f[2 * ns:2 * ns + nc], f[2 * ns + nc:], float(delta), float(drho),
                             h, dv, g, dw, stick.copy(), contact & ~stick, closed.copy(), cstick.copy(), it)
-        if key in seen and it > max_iterations // 2:
-            break
-        seen.add(key)
         contact, stick, sgn, closed, cstick, csgn = new[0], new[1], new[2], new[3], new[4], new[5]
     raise ContactError(f"active-set iteration did not settle in {max_iterations} iterations "
                        f"({int(contact.sum())} contact, {int(stick.sum())} stick, {int(closed.sum())} closed pairs)")

@@ -13,6 +13,7 @@ acts as +e_t on face + and −e_t on face −, conjugate = sliding (u₊ − u�
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import time
 
@@ -20,6 +21,22 @@ import numpy as np
 import scipy.sparse as sp
 
 from .geometry import RailMesh, TriMesh
+
+
+def single_threaded_blas():
+    """Context limiting OpenBLAS to one thread (threadpoolctl, if installed).
+
+    On this 2-core machine, shared with other jobs, OpenBLAS's spinning worker threads made the block
+    solves and the per-position dense solves 5–10× slower; one thread is never much slower here.
+    """
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        return contextlib.nullcontext()
+    import scipy.linalg  # noqa: F401  (load every BLAS the solves use before limiting them)
+    import scipy.sparse.linalg  # noqa: F401
+
+    return threadpool_limits(1, user_api="blas")
 
 
 @dataclasses.dataclass
@@ -203,7 +220,7 @@ def crack_pairs(model: Model, rail: RailMesh) -> CrackPairs:
 def nodal_pressure(forces: np.ndarray, h: float) -> np.ndarray:
     """Traction (Pa) at uniformly spaced P2 line nodes from consistent nodal forces (N/m), M p = f.
 
-    ``forces`` has an odd length (vertex, midside, vertex, ...); h is the element length (m).
+    ``forces``: (n,) or (n, k) with n odd (vertex, midside, vertex, ...); h is the element length (m).
     """
     from scipy.sparse.linalg import spsolve
 
@@ -220,4 +237,4 @@ def nodal_pressure(forces: np.ndarray, h: float) -> np.ndarray:
                 cols.append(idx[j])
                 vals.append(me[i, j])
     M = sp.csc_matrix((vals, (rows, cols)), shape=(n, n))
-    return spsolve(M, forces)
+    return spsolve(M, np.asarray(forces, dtype=float))

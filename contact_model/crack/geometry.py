@@ -138,7 +138,7 @@ def contact_path(cfg: CrackConfig) -> tuple[float, float]:
     tip_x = cfg.crack_length * math.cos(cfg.crack_angle)
     margin = cfg.contact_halfwidth + 4 * h
     lo = math.floor((min(cfg.x_start, 0.0) - margin) / h) * h
-    hi = math.ceil((max(cfg.x_end, tip_x) - 0.0 + margin) / h) * h
+    hi = math.ceil((max(cfg.x_end, tip_x) + margin) / h) * h
     return lo, hi
 
 

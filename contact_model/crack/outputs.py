@@ -3,7 +3,8 @@
 Layout under the output directory: ``<variant>/dz.csv`` (``x_m,dz_m``: x from the crack mouth in m, dip
 positive downward in m, directly usable as a rail irregularity profile), ``<variant>/sif.csv``
 (``x_m,KI_Pa_sqrt_m,KII_Pa_sqrt_m``), ``history.npz`` (every model's per-position arrays, keys
-``<model>/<field>``, plus the configuration), ``sif.png`` (Fig. 4) and ``dz.png`` (Fig. 5).
+``<model>/<field>``, the surface tractions ``<model>/pressure`` and ``<model>/traction`` in Pa recovered
+from the nodal forces, and the configuration), ``sif.png`` (Fig. 4) and ``dz.png`` (Fig. 5).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import CrackConfig
+from .fe import nodal_pressure
 from .rolling import Result
 
 
@@ -39,6 +41,8 @@ def write_history(path: Path, result: Result, cfg: CrackConfig) -> Path:
             value = getattr(h, field.name)
             if isinstance(value, np.ndarray):
                 arrays[f"{name}/{field.name}"] = value
+        arrays[f"{name}/pressure"] = nodal_pressure(h.p.T, cfg.surface_size).T
+        arrays[f"{name}/traction"] = nodal_pressure(h.q.T, cfg.surface_size).T
     for v in result.dz:
         arrays[f"{v}/dz"] = result.dz[v]
     np.savez_compressed(path, **arrays)

@@ -85,13 +85,14 @@ def build_models(cfg: CrackConfig, with_crack: bool = True) -> Models:
     t0 = time.perf_counter()
     tied_mesh, cracked_mesh = geometry.mesh_rail(cfg)
     t_mesh = time.perf_counter() - t0
-    tied = rail_compliance(cfg, tied_mesh)
-    cracked = rail_compliance(cfg, cracked_mesh) if with_crack else None
+    with fe.single_threaded_blas():
+        tied = rail_compliance(cfg, tied_mesh)
+        cracked = rail_compliance(cfg, cracked_mesh) if with_crack else None
+        window = int(math.ceil(cfg.contact_halfwidth / cfg.node_spacing))
+        step_nodes = int(round(cfg.step / cfg.node_spacing))
+        wheel = rim_kernel(cfg, 2 * window + step_nodes + 2)
     if cracked is not None and not np.allclose(tied.x, cracked.x):
         raise RuntimeError("tied and cracked contact paths differ")
-    window = int(math.ceil(cfg.contact_halfwidth / cfg.node_spacing))
-    step_nodes = int(round(cfg.step / cfg.node_spacing))
-    wheel = rim_kernel(cfg, 2 * window + step_nodes + 2)
     return Models(cfg, tied, cracked, wheel, t_mesh)
 
 
@@ -140,12 +141,16 @@ def crack_gap(cfg: CrackConfig, variant: str, s: np.ndarray) -> np.ndarray:
 
 def roll(models: Models, variant: str | None, progress: Callable[[int], None] | None = None) -> History:
     """Roll the wheel over the window. ``variant`` None = tied reference, else 'closed' or 'gap'."""
+    with fe.single_threaded_blas():
+        return _roll(models, variant, progress)
+
+
+def _roll(models: Models, variant: str | None, progress: Callable[[int], None] | None) -> History:
     cfg = models.cfg
     rail = models.tied if variant is None else models.cracked
     ns, nc = rail.ns, rail.nc
     xs = np.array(cfg.positions)
     xn = rail.x
-    h_node = cfg.node_spacing
     R = cfg.wheel_radius
     g_crack = crack_gap(cfg, variant, rail.crack_s) if variant else np.zeros(0)
     mu_faces = cfg.mu_faces if variant else 0.0

@@ -73,7 +73,8 @@ def test_cli_end_to_end(tmp_path):
         data = np.loadtxt(out / v / "dz.csv", delimiter=",", skiprows=1)
         assert data.shape == (31, 2) and data[0, 0] == pytest.approx(-5e-3) and data[:, 1].max() > 1e-6
     hist = np.load(out / "history.npz")
-    assert {"tied/delta", "closed/p", "gap/opening", "gap/dz", "config/load"} <= set(hist.files)
+    assert {"tied/delta", "closed/p", "gap/opening", "gap/dz", "config/load", "gap/pressure"} <= set(hist.files)
+    assert hist["gap/pressure"].shape == hist["gap/p"].shape and hist["gap/pressure"].max() > 5e8
     assert (out / "dz.png").stat().st_size > 10_000 and (out / "sif.png").stat().st_size > 10_000
 
 

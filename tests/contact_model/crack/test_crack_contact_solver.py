@@ -111,3 +111,13 @@ def test_coulomb_law_holds_along_the_history(coarse_result):
         assert np.abs(h.q.sum(axis=1)).max() < 1e-9 * 9e6
         if name != "tied":
             assert h.lam.min() >= -1e-6 and h.opening.min() >= -1e-12
+
+
+def test_crack_face_friction_obeys_coulomb_and_restrains_sliding(coarse_models, coarse_result):
+    cfg = coarse_models.cfg.with_(mu_faces=0.3)
+    h = rolling.roll(dataclasses.replace(coarse_models, cfg=cfg), "closed")
+    assert np.all(np.abs(h.tau) <= 0.3 * h.lam * (1 + 1e-9) + 1e-6)
+    assert np.any(np.abs(h.tau) > 0.1 * 0.3 * h.lam.max())
+    k_free = coarse_result.KII["closed"]
+    print(f"K_II range: mu_s = 0: {np.ptp(k_free) / 1e6:.1f} MPa√m, mu_s = 0.3: {np.ptp(h.KII) / 1e6:.1f} MPa√m")
+    assert np.ptp(h.KII) < 0.9 * np.ptp(k_free)
