@@ -173,8 +173,11 @@ class BeamMesh:
     def interpolation(self, x) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(dofs (n,4), N (n,4), dN/dx (n,4)) for the rail displacement at positions x."""
         e, xi = self.locate(x)
-        powers = xi[:, None] ** np.arange(4)
-        return 2 * e[:, None] + np.arange(4), powers @ self._cw, powers @ self._cdw
+        t = xi[:, None]
+        cw, cd = self._cw, self._cdw  # Horner, elementwise: no BLAS call in the per-step path
+        N = cw[0] + t * (cw[1] + t * (cw[2] + t * cw[3]))
+        dN = cd[0] + t * (cd[1] + t * (cd[2] + t * cd[3]))
+        return 2 * e[:, None] + np.arange(4), N, dN
 
     def internal_compliance(self, x) -> np.ndarray:
         """g_cc at positions x (m/N)."""
@@ -284,10 +287,11 @@ class ModalBeamTrack:
             return hit
         dofs, N, dN = self.mesh.interpolation(x)
         P = self._readout[dofs]  # (nx, 4, 3, 2n)
-        nx, m2 = len(x), P.shape[-1]
-        r = np.matmul(N[:, None, :], P.reshape(nx, 4, 3 * m2)).reshape(nx, 3, m2)
+        # broadcast sums, not matmul: BLAS worker threads on the per-step path made a co-simulation
+        # step 20x slower on a busy 2-core machine
+        r = (N[:, :, None, None] * P).sum(axis=1)
         cq, cv, psi = r[:, 0], r[:, 1], r[:, 2]
-        dcq = np.matmul(dN[:, None, :], P[:, :, 0]).reshape(nx, m2)
+        dcq = (dN[:, :, None] * P[:, :, 0]).sum(axis=1)
         G = np.diag(self.mesh.internal_compliance(x))
         if self.R is not None:
             Rb = self.R[dofs[:, None, :, None], dofs[None, :, None, :]]  # (nx, nx, 4, 4)
@@ -320,7 +324,7 @@ class ModalBeamTrack:
         """Quasi-static part of the displacement under each wheel (m): residual flexibility of the truncated
         modes between the wheels of a rail plus the element-internal compliance under each wheel
         (wheels on one rail are assumed in different elements: elements shorter than the wheelbase)."""
-        return self._kinematics(x)[4] @ np.asarray(F, float)
+        return (self._kinematics(x)[4] * np.asarray(F, float)).sum(axis=1)
 
     def modal_coordinates(self, y: np.ndarray) -> np.ndarray:
         """Real modal coordinates [q, q'] (2 rails, 2 n_modes) of a state vector y."""
@@ -373,7 +377,7 @@ class ModalBeamTrack:
         F = self.state["F"] if F is None else np.asarray(F, float)
         S = self._complex(y)[WHEEL_RAIL[np.arange(len(x)) % N_WHEELS]]
         cq, cv, dcq, _, G = self._kinematics(x)
-        z = np.einsum("wn,wn->w", cq, S).real + G @ F
+        z = np.einsum("wn,wn->w", cq, S).real + (G * F).sum(axis=1)
         h = float(self.state["h"][0])
         if v is None and h > 0 and np.array_equal(x, self.state["xw"]):
             cq0 = self._kinematics(self.state["x_prev"])[0]
