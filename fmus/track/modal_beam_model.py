@@ -11,9 +11,11 @@ optional graded "sponge" damping near the track ends.
 Modal reduction: undamped modes of (K, M) up to a cut-off frequency, mass-normalised; the damping
 matrix is projected (full, non-proportional C_r = Phi^T C Phi). The reduced system
 q'' + C_r q' + Lambda q = Phi(x_w)^T F is linear time-invariant in the modal coordinates; the moving
-loads enter only through the generalised force vector, treated as linear across a step, so each
-step is integrated exactly (Van Loan's first-order-hold exponential, fmus.lti_integrator): stable
-for every retained mode at any step size.
+loads enter only through the generalised force vector, treated as linear across a step between its
+values at the two ends, so each step is integrated exactly: the first-order system is diagonalised
+once (complex modes) and stepped per mode with the first-order-hold exponential (the same result as
+Van Loan's augmented exponential of fmus.lti_integrator, tested to 1e-9), stable for every retained
+mode at any step size, with only elementwise operations per step.
 
 Displacement under a wheel (the contact point), exact for statics on any mesh:
 
@@ -25,13 +27,14 @@ Displacement under a wheel (the contact point), exact for statics on any mesh:
   clamped at both its nodes (exact Timoshenko, from two sub-elements). This is the "known
   modelling trap" of the reference sheet: the nodal interpolation alone misses the local shear
   (and bending) deflection inside the element, a spurious roughness with the element length as
-  wavelength (about 17 um at 115 kN with 0.15 m elements). With it the static flexibility under a
-  wheel is that of the continuous beam, whatever the mesh (tests/fmus/track).
+  wavelength (about 9 um at 115 kN with the default 0.075 m elements, 17 um with 0.15 m). With it
+  the static flexibility under a wheel is that of the continuous beam, whatever the mesh
+  (tests/fmus/track).
 
 The two correction terms are quasi-static (their dynamics lie far above the cut-off): evaluated with
 the current loads, their rate from the values at the two ends of the step. The rail velocity output
-is the time derivative of the displacement under the moving wheel (material rate plus convective
-v dphi/dx term), the rate the contact law needs for its penetration.
+is the time derivative of the displacement under the moving wheel (material rate plus the convective
+change of the mode shapes over the step), the rate the contact law needs for its penetration.
 """
 from __future__ import annotations
 
