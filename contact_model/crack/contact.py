@@ -76,11 +76,11 @@ class Solution:
     iterations: int
 
 
-def _sets(prob: Problem, f: np.ndarray, delta: float, drho: float):
+def _sets(prob: Problem, f: np.ndarray, delta: float, drho: float, c_scale: float):
     ns, nc = prob.ns, prob.nc
     A = prob.A
     r = A @ f
-    c = 1.0 / np.diag(A)
+    c = c_scale / np.diag(A)
     p, q, lam, tau = f[:ns], f[ns:2 * ns], f[2 * ns:2 * ns + nc], f[2 * ns + nc:]
     h = prob.gap_surface - delta + r[:ns]
     dv = r[ns:2 * ns] + drho - prob.v_prev
@@ -149,8 +149,20 @@ def solve(prob: Problem, contact: np.ndarray, stick: np.ndarray, closed: np.ndar
           cstick: np.ndarray | None = None, max_iterations: int = 60) -> Solution:
     """Solve one step starting from the given sets (e.g. those of the previous position).
 
-    Raises ContactError when the sets have not repeated after ``max_iterations`` iterations.
+    The complementarity parameter is c = 1/diag(A); should the sets cycle, the iteration restarts from
+    the given sets with c scaled by 4, 1/4 and 16 (the solution does not depend on c). Raises
+    ContactError when no attempt settles within ``max_iterations`` iterations.
     """
+    for c_scale in (1.0, 4.0, 0.25, 16.0):
+        sol = _iterate(prob, contact, stick, closed, cstick, max_iterations, c_scale)
+        if sol is not None:
+            return sol
+    raise ContactError(f"active-set iteration did not settle in {max_iterations} iterations for any "
+                       f"complementarity scaling ({int(contact.sum())} contact, {int(closed.sum())} closed pairs "
+                       "at the start)")
+
+
+def _iterate(prob: Problem, contact, stick, closed, cstick, max_iterations: int, c_scale: float) -> Solution | None:
     ns, nc = prob.ns, prob.nc
     contact = contact.copy()
     stick = stick.copy() & contact
@@ -162,7 +174,7 @@ def solve(prob: Problem, contact: np.ndarray, stick: np.ndarray, closed: np.ndar
         if not contact.any():
             contact[np.argmin(prob.gap_surface)] = True
         f, delta, drho = _solve_sets(prob, contact, stick, sgn, closed, cstick, csgn)
-        new = _sets(prob, f, delta, drho)
+        new = _sets(prob, f, delta, drho, c_scale)
         same = (np.array_equal(new[0], contact) and np.array_equal(new[1], stick) and np.array_equal(new[3], closed)
                 and np.array_equal(new[4], cstick)
                 and np.array_equal(new[2][contact & ~stick], sgn[contact & ~stick])
@@ -172,5 +184,4 @@ def solve(prob: Problem, contact: np.ndarray, stick: np.ndarray, closed: np.ndar
             return Solution(f[:ns], f[ns:2 * ns], f[2 * ns:2 * ns + nc], f[2 * ns + nc:], float(delta), float(drho),
                             h, dv, g, dw, stick.copy(), contact & ~stick, closed.copy(), cstick.copy(), it)
         contact, stick, sgn, closed, cstick, csgn = new[0], new[1], new[2], new[3], new[4], new[5]
-    raise ContactError(f"active-set iteration did not settle in {max_iterations} iterations "
-                       f"({int(contact.sum())} contact, {int(stick.sum())} stick, {int(closed.sum())} closed pairs)")
+    return None

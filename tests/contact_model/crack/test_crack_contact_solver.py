@@ -121,3 +121,17 @@ def test_crack_face_friction_obeys_coulomb_and_restrains_sliding(coarse_models, 
     k_free = coarse_result.KII["closed"]
     print(f"K_II range: mu_s = 0: {np.ptp(k_free) / 1e6:.1f} MPa√m, mu_s = 0.3: {np.ptp(h.KII) / 1e6:.1f} MPa√m")
     assert np.ptp(h.KII) < 0.9 * np.ptp(k_free)
+
+
+def test_solution_independent_of_complementarity_scaling(captured):
+    """The restart scalings used against cycling (c × 4, 1/4, 16) reach the same solution: from a cold
+    start for 4 and 1/4, and the solution is a fixed point for 16 (which cycles from this cold start)."""
+    prob, sol = captured
+    cold = (prob.gap_surface < 1e-5, prob.gap_surface < 1e-5, np.ones(prob.nc, bool), None, 60)
+    own = (sol.stick | sol.slip, sol.stick, sol.crack_closed, None, 60)
+    for c_scale, start in ((4.0, cold), (0.25, cold), (16.0, own)):
+        other = contact._iterate(prob, *start, c_scale)
+        assert other is not None
+        assert np.abs(other.p - sol.p).max() < 1e-9 * sol.p.max()
+        assert np.abs(other.q - sol.q).max() < 1e-9 * sol.p.max()
+        assert np.abs(other.lam - sol.lam).max() < 1e-9 * sol.p.max()
