@@ -42,8 +42,13 @@ class TrackModel(Protocol):
     def derivative(self, t: float, y: np.ndarray, x: np.ndarray, F: np.ndarray) -> np.ndarray:
         """d state["x"]/dt for wheel positions x and loads F."""
 
-    def rail(self, y: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Rail displacement (m) and velocity (m/s) under each wheel for state vector y."""
+    def rail(self, y: np.ndarray, x: np.ndarray, F: np.ndarray | None = None,
+             v: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Rail displacement (m) and velocity (m/s) under each wheel for state vector y.
+
+        F: the present loads, for models whose deflection has a direct (quasi-static) part; v: wheel
+        speeds (m/s) for a convective rate. None means the values of the last initialize/advance.
+        """
 
     def advance(self, t: float, h: float, x0: np.ndarray, x1: np.ndarray, F0: np.ndarray, F1: np.ndarray) -> None:
         """Advance by h (s) with positions and loads linear from (x0, F0) to (x1, F1)."""

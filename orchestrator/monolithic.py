@@ -26,6 +26,8 @@ CONTRACT_CONNECTIONS = {  # (source role, output, target role, input), for each 
 }
 N_WHEELS = 4
 SPEED_PROBE_S = 1e-6
+MAX_LOOP_PASSES = 60
+LOOP_TOLERANCE_N = 1e-7
 
 
 @dataclass
@@ -91,12 +93,29 @@ def solve_reference(scenario: Scenario, rtol: float = 1e-9, atol: float = 1e-13)
     z_r0, _ = track.rail(yt0, out0["x"])
     contact.initialize(out0["z"], z_r0, out0["x"], out0["Fz_static"])
     nv = len(yv0)
+    last_forces = [np.asarray(out0["Fz_static"], float)]  # starting guess of the loop at the next call
 
-    def forces(t, y):
+    def forces(t, y, strict=False):
+        """Contact forces at (t, y). The rail deflection may depend on the loads (a track's quasi-static
+        correction), so the algebraic loop F = contact(rail(F)) is solved by fixed-point passes.
+        Inside the integrator a trial state can be far off (the step is then rejected), so only the
+        accepted states at the communication points insist on convergence (strict)."""
         out = vehicle.outputs(t, y[:nv])
-        z_r, vz_r = track.rail(y[nv:], out["x"])
         speed = (vehicle.outputs(t + SPEED_PROBE_S, y[:nv])["x"] - out["x"]) / SPEED_PROBE_S
-        return contact.evaluate(out["z"], out["vz"], z_r, vz_r, out["x"], speed).force, out["x"]
+        F = last_forces[0]
+        for _ in range(MAX_LOOP_PASSES):
+            z_r, vz_r = track.rail(y[nv:], out["x"], F, speed)
+            F_new = contact.evaluate(out["z"], out["vz"], z_r, vz_r, out["x"], speed).force
+            change = np.max(np.abs(F_new - F))
+            F = F_new
+            if change <= LOOP_TOLERANCE_N:
+                break
+        else:
+            if strict:
+                raise RuntimeError(f"monolithic reference: the rail-contact loop did not settle at t={t:.6f} s")
+            return F, out["x"]
+        last_forces[0] = F
+        return F, out["x"]
 
     def rhs(t, y):
         F, x = forces(t, y)
@@ -107,5 +126,5 @@ def solve_reference(scenario: Scenario, rtol: float = 1e-9, atol: float = 1e-13)
                     rtol=rtol, atol=atol)
     if not sol.success:
         raise RuntimeError(f"monolithic reference failed: {sol.message}")
-    F = np.array([forces(t, sol.y[:, k])[0] for k, t in enumerate(sol.t)])
+    F = np.array([forces(t, sol.y[:, k], strict=True)[0] for k, t in enumerate(sol.t)])
     return ReferenceSolution(times=sol.t, forces=F, static_loads=np.asarray(out0["Fz_static"], float))

@@ -102,8 +102,12 @@ class LumpedPeriodicTrack:
         st[:, 0] = F / kb + F / kp
         self.state["x"] = st.ravel()
 
-    def rail(self, y: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Rail displacement (m) and velocity (m/s) under each wheel (the rail masses) for state y."""
+    def rail(self, y: np.ndarray, x: np.ndarray, F: np.ndarray | None = None,
+             v: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Rail displacement (m) and velocity (m/s) under each wheel (the rail masses) for state y.
+
+        The rail masses carry the whole deflection: no direct part from the loads F, no convective rate.
+        """
         st = y.reshape(N_WHEELS, 4)
         return st[:, 0].copy(), st[:, 2].copy()
 

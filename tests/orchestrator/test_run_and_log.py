@@ -109,3 +109,11 @@ def test_jacobi_is_unstable_where_implicit_is_within_one_percent(built_fmus):
     run_scenario(scenario, [memory])
     F = memory.series("wheel_rail", "wheel[1].Fz")
     assert np.max(np.abs(F - 115e3)) > 0.05 * 115e3
+
+
+@pytest.mark.parametrize("track", ["discrete_beam", "winkler"])
+def test_verify_passes_with_each_beam_track(built_fmus, track):
+    """The beam tracks feed the load through to the rail deflection (quasi-static correction): the
+    reference solves that algebraic loop; the co-simulation's implicit iteration covers it."""
+    result = verify(load_scenario(track=track, stop_time=0.13))
+    assert result.max_force_error < 0.01
