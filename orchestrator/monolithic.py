@@ -103,14 +103,15 @@ def solve_reference(scenario: Scenario, rtol: float = 1e-9, atol: float = 1e-13)
         out = vehicle.outputs(t, y[:nv])
         speed = (vehicle.outputs(t + SPEED_PROBE_S, y[:nv])["x"] - out["x"]) / SPEED_PROBE_S
         F = last_forces[0]
-        for _ in range(MAX_LOOP_PASSES):
-            z_r, vz_r = track.rail(y[nv:], out["x"], F, speed)
-            F_new = contact.evaluate(out["z"], out["vz"], z_r, vz_r, out["x"], speed).force
-            change = np.max(np.abs(F_new - F))
-            F = F_new
-            if change <= LOOP_TOLERANCE_N:
-                break
-        else:
+        with np.errstate(over="ignore", invalid="ignore"):  # a rejected trial state may overflow
+            for _ in range(MAX_LOOP_PASSES):
+                z_r, vz_r = track.rail(y[nv:], out["x"], F, speed)
+                F_new = contact.evaluate(out["z"], out["vz"], z_r, vz_r, out["x"], speed).force
+                change = np.max(np.abs(F_new - F))
+                F = F_new
+                if change <= LOOP_TOLERANCE_N:
+                    break
+        if not change <= LOOP_TOLERANCE_N:
             if strict:
                 raise RuntimeError(f"monolithic reference: the rail-contact loop did not settle at t={t:.6f} s")
             return F, out["x"]

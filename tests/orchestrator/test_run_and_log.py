@@ -115,5 +115,8 @@ def test_jacobi_is_unstable_where_implicit_is_within_one_percent(built_fmus):
 def test_verify_passes_with_each_beam_track(built_fmus, track):
     """The beam tracks feed the load through to the rail deflection (quasi-static correction): the
     reference solves that algebraic loop; the co-simulation's implicit iteration covers it."""
-    result = verify(load_scenario(track=track, stop_time=0.13))
+    # start 0.3 m before the dip so that the wheelset 1 passes it early, and stop after the transient
+    scenario = load_scenario(track=track, stop_time=0.04, overrides=["fmus.vehicle.parameters.leading_wheelset_x0_m=1.5"])
+    result = verify(scenario)
     assert result.max_force_error < 0.01
+    assert np.min(result.reference_forces[:, 0]) < 112e3  # the dip is passed
