@@ -52,6 +52,7 @@ _BALANCING_REFERENCES: list[dict] = []
 _LOADED_DIGESTS: dict[str, str] = {}  # module name -> sha256 of the source it was loaded from
 
 INTERPOLATION_MODES = ("linear", "hold")
+N_WHEELS = 4  # the interface contract's wheels: 1 = wheelset 1 right, 2 = wheelset 1 left, 3, 4 likewise
 
 
 def balance_pythonfmu_module_dict(module_name: str) -> None:
@@ -139,6 +140,18 @@ class RailcosimSlave(Fmi2Slave):
         self.y = np.append(self.y, 0.0)
         self.register_variable(Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
                                     initial=Fmi2Initial.exact, description=description, getter=lambda: self.y[j]))
+
+    def add_wheel_inputs(self, table, body: str = "wheel") -> None:
+        """Inputs ``body[i].key`` for every wheel i from rows (key, start, description with {i})."""
+        for key, start, text in table:
+            for i in range(1, N_WHEELS + 1):
+                self.add_input(f"{body}[{i}].{key}", start, text.format(i=i))
+
+    def add_wheel_outputs(self, table, body: str = "wheel") -> None:
+        """Outputs ``body[i].key`` for every wheel i from rows (key, description with {i})."""
+        for key, text in table:
+            for i in range(1, N_WHEELS + 1):
+                self.add_output(f"{body}[{i}].{key}", text.format(i=i))
 
     # ----------------------------------------------------------------- subclass hooks
     @abstractmethod

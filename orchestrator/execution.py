@@ -18,12 +18,16 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrator.coupling import make_scheme
-from orchestrator.errors import RailcosimError, ScenarioError
-from orchestrator.observers import InstanceInfo, Observer, PortInfo, RunInfo, RunSummary
-from orchestrator.scenario import Scenario
-from orchestrator.slave import FmuSlave
-from orchestrator.wiring import Wiring, resolve_wiring
+from orchestrator.slave import FmuSlave, demote_fmu_resource_paths
+
+demote_fmu_resource_paths()  # a process spawned from one that ran FMUs inherits their sys.path entries
+import contact_model  # noqa: E402,F401  railcosim FMUs ship copies of these packages: the installed ones
+import fmus  # noqa: E402,F401  must be imported first so that FMUs use them (their manifests check it)
+from orchestrator.coupling import make_scheme  # noqa: E402
+from orchestrator.errors import RailcosimError, ScenarioError  # noqa: E402
+from orchestrator.observers import InstanceInfo, Observer, PortInfo, RunInfo, RunSummary  # noqa: E402
+from orchestrator.scenario import Scenario  # noqa: E402
+from orchestrator.wiring import Wiring, resolve_wiring  # noqa: E402
 
 MAX_INIT_PASSES = 10
 _UNIT_IN_DESCRIPTION = re.compile(r"^\[([^\]]*)\]\s*(.*)$")

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import shutil
+import sys
 import time
 from ctypes import byref
 from pathlib import Path
@@ -22,6 +23,19 @@ import numpy as np
 from orchestrator.errors import FmuError, ScenarioError
 
 FMI_STATUS = {0: "fmi2OK", 1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal", 5: "fmi2Pending"}
+
+
+def demote_fmu_resource_paths() -> None:
+    """Move pythonfmu resources folders (they hold slavemodule.txt) to the end of sys.path.
+
+    pythonfmu prepends each FMU's resources folder to sys.path and never removes it. First in line,
+    such a folder shadows installed packages, here and in subprocesses that inherit sys.path (Dask
+    workers); at the end it still serves the FMU's own modules.
+    """
+    resources = [p for p in sys.path if p and (Path(p) / "slavemodule.txt").is_file()]
+    for entry in resources:
+        sys.path.remove(entry)
+        sys.path.append(entry)
 
 
 class CoSimSlave(Protocol):
@@ -112,6 +126,7 @@ class FmuSlave:
                               modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
         self._instances[self.name] = self
         self._call("fmi2Instantiate", self._fmu.instantiate, callbacks=self._callbacks, loggingOn=True)
+        demote_fmu_resource_paths()
         self._phase = "instantiated"
         self._apply_parameters()
         self._call("fmi2SetupExperiment", self._fmu.setupExperiment, startTime=start_time)

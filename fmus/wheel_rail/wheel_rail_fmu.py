@@ -47,11 +47,8 @@ class WheelRailInterface(RailcosimSlave):
         for name, value in default_parameters().items():
             self.add_parameter(name, value, f"wheel-rail contact parameter {name}")
         for body, key, start, text in INPUTS:
-            for i in range(1, N_WHEELS + 1):
-                self.add_input(f"{body}[{i}].{key}", start, text.format(i=i))
-        for key, text in OUTPUTS:
-            for i in range(1, N_WHEELS + 1):
-                self.add_output(f"wheel[{i}].{key}", text.format(i=i))
+            self.add_wheel_inputs([(key, start, text)], body=body)
+        self.add_wheel_outputs(OUTPUTS)
 
     def build_model(self):
         self.tangential = make_tangential(self.params)  # stateless: not part of the FMU state

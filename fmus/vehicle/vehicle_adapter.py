@@ -1,0 +1,58 @@
+"""The FMU adapter shared by the vehicle models: contract ports over a VehicleModel.
+
+A concrete adapter sets ``inputs`` (rows key, start, description with {i}: wheel[i].key inputs, in
+the order the model's ``advance`` takes them), ``outputs`` (rows key, description: keys of the
+model's ``outputs`` dict), ``model_factory`` (parameters -> VehicleModel), ``parameter_defaults``
+(-> dict) and its FMI description. The model starts at state 0, its static equilibrium.
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from fmus.fmu_runtime import RailcosimSlave
+
+CONTRACT_OUTPUTS = (("x", "[m] position of wheel {i} along the track"),
+                    ("z", "[m] height of wheel {i}'s contact point from static equilibrium, positive downward"),
+                    ("vz", "[m/s] vertical velocity of wheel {i}'s contact point, positive downward"),
+                    ("Fz_static", "[N] static load of wheel {i}, used to initialise the contact"))
+NORMAL_FORCE_INPUT = ("Fz", 115e3, "[N] normal contact force on wheel {i}, compression positive (pushes the wheel up)")
+
+
+class VehicleAdapter(RailcosimSlave):
+    """Vehicle ports over any VehicleModel (fmus.model_protocols)."""
+
+    inputs: tuple = (NORMAL_FORCE_INPUT,)
+    outputs: tuple = CONTRACT_OUTPUTS
+    model_factory: Callable[[dict], object]
+    parameter_defaults: Callable[[], dict]
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        for name, value in self.parameter_defaults().items():
+            self.add_parameter(name, value, self.parameter_description(name))
+        self.add_wheel_inputs(self.inputs)
+        self.add_wheel_outputs(self.outputs)
+
+    def parameter_description(self, name: str) -> str:
+        return f"{type(self).__name__} parameter {name}"
+
+    def build_model(self):
+        return self.model_factory(self.params)
+
+    def _outputs(self) -> np.ndarray:
+        out = self.model.outputs(self.time, self.model.state["x"])
+        return np.concatenate([out[key] for key, _ in self.outputs])
+
+    def initial_outputs(self, u):
+        return self._outputs()
+
+    def initialize(self, u):
+        self.model.state["x"][:] = 0.0
+        return self._outputs()
+
+    def advance(self, t, h, u_start, u_end):
+        self.model.advance(t, h, u_start, u_end)
+        self.time = t + h
+        return self._outputs()
