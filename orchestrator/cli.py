@@ -6,6 +6,7 @@ Exit codes: 0 success, 1 internal fault, 2 scenario/input problem, 3 coupling di
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import signal
 import sys
@@ -101,10 +102,9 @@ def cmd_verify(args) -> int:
     overrides = list(args.set)
     if args.step is not None:
         overrides.append(f"simulation.step={args.step!r}")
-    if args.algorithm is not None:
-        overrides.append(f"coupling.algorithm={args.algorithm!r}".replace("'", '"'))
-    if args.acceleration is not None:
-        overrides.append(f"coupling.acceleration={args.acceleration!r}".replace("'", '"'))
+    for key, value in (("algorithm", args.algorithm), ("acceleration", args.acceleration)):
+        if value is not None:
+            overrides.append(f"coupling.{key}={json.dumps(value)}")
     args.set = overrides
     result = verify(_load(args))
     print(result.line())
