@@ -526,6 +526,13 @@ class StudyResult:
     failed: list[str]
 
 
+def _default_models() -> dict[str, str]:
+    """Built-in FMU name per instance of the default scenario the dynamic runs use."""
+    from orchestrator.scenario import load_scenario
+
+    return {name: entry.source for name, entry in load_scenario().fmus.items()}
+
+
 def write_report(cfg: StudyConfig, res: StudyResult, runs: dict, timing: dict) -> None:
     m = {x.speed_kmh: x for x in res.measures}
     rep = Report("railcosim reproduction: dynamic effects of a squat-type crack (source paper, Figs 4–10)")
@@ -555,8 +562,10 @@ def write_report(cfg: StudyConfig, res: StudyResult, runs: dict, timing: dict) -
             rep.figure(f, {"fig4_sif.png": "Fig 4: K_I(x), K_II(x), closed and gap crack",
                            "fig5_dz.png": "Fig 5: Δz(x), closed and gap crack"}[f.name])
     rep.h("Dynamic runs")
-    rep.p(f"Rigid freight bogie (wheelbase 1.8 m, 115 kN static wheel load) on the lumped periodic track "
-          f"(2.03e8 N/m over a sleeper, sleepers every 0.6 m) with Hertz contact, implicit coupling. The gap Δz(x) "
+    models = _default_models()
+    rep.p(f"Vehicle {models['vehicle']} (wheelbase 1.8 m, 115 kN static wheel load) on the track {models['track']} "
+          f"(2.03e8 N/m over a sleeper, sleepers every 0.6 m) with {models['wheel_rail']} contact, implicit coupling "
+          f"(the default scenario's FMUs). The gap Δz(x) "
           f"is the right-rail irregularity, deepest point over the sleeper at x = {cfg.crack_x_m:g} m: the crack "
           f"mouth lies at x = {res.x_mouth:.4f} m. Each speed is run over the crack and on even rails (reference).")
     header = ["speed km/h", "neg. peak ws1", "crack drop ws1", "neg. peak ws2", "sleeper ampl.", "peak/ampl.",
@@ -631,9 +640,11 @@ def write_report(cfg: StudyConfig, res: StudyResult, runs: dict, timing: dict) -
     rep.h("Where and why the figures differ from the paper's")
     rep.items([
         "Model: the paper's bogie has flexible rotating wheelsets (stepped shafts, wheels on membranes) and a 26-DOF "
-        "track with periodically varying parameters; this study runs the rigid bogie (frame and wheelset bounce, "
-        "pitch, roll) on a two-mass lumped track under each wheel whose support stiffness varies by 8.46 % between "
-        "sleeper and mid-span. The steady-state sleeper-passing amplitude therefore comes from a different, much "
+        f"track with periodically varying parameters; this study runs the vehicle {models['vehicle']} on the track "
+        f"{models['track']}"
+        + (" (a two-mass lumped track under each wheel whose support stiffness varies between sleeper and mid-span)"
+           if models["track"] == "lumped_periodic" else "")
+        + ". The steady-state sleeper-passing amplitude therefore comes from a different, much "
         "simpler track: its size here is the measured one above, not the paper's"
         + (f" (it grows from {_kn(res.measures[0].sleeper_amplitude_N)} at {res.measures[0].speed_kmh:g} km/h to "
            f"{_kn(res.measures[-1].sleeper_amplitude_N)} at {res.measures[-1].speed_kmh:g} km/h as the sleeper-passing "
