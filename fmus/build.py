@@ -76,9 +76,9 @@ def _module_file(module: str) -> Path | None:
 def shipped_sources(script: Path) -> list[Path]:
     """Repository files the adapter ``script`` needs: transitive imports plus package __init__ files."""
     found: set[Path] = set()
-    todo = [script]
-    while todo:
-        path = todo.pop()
+    pending = [script]
+    while pending:
+        path = pending.pop()
         for node in ast.walk(ast.parse(path.read_text(), str(path))):
             names = []
             if isinstance(node, ast.Import):
@@ -96,7 +96,7 @@ def shipped_sources(script: Path) -> list[Path]:
                         f = None  # "from pkg.mod import name": name is an attribute, not a module
                     if f is not None and f not in found:
                         found.add(f)
-                        todo.append(f)
+                        pending.append(f)
     found.discard(script)
     return sorted(found)
 
