@@ -21,7 +21,7 @@ import numpy as np
 from orchestrator.errors import CouplingError
 from orchestrator.execution import run_scenario
 from orchestrator.mcap_log import McapObserver
-from orchestrator.monolithic import solve_reference
+from railway.monolithic import solve_reference
 from orchestrator.observers import MemoryObserver
 from orchestrator.scenario import load_scenario
 

@@ -6,7 +6,6 @@ Exit codes: 0 success, 1 internal fault, 2 scenario/input problem, 3 coupling di
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import signal
 import sys
@@ -17,7 +16,7 @@ from orchestrator.errors import CouplingError, FmuError, RailcosimError, Scenari
 EXIT_CODES = ((ScenarioError, 2), (CouplingError, 3), (FmuError, 4))
 
 
-def _add_scenario_overrides(p: argparse.ArgumentParser) -> None:
+def add_scenario_overrides(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the shipped default scenario)")
     p.add_argument("--stop-time", type=float, help="override simulation.stop_time (s)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -26,7 +25,8 @@ def _add_scenario_overrides(p: argparse.ArgumentParser) -> None:
     p.add_argument("--track", metavar="NAME|PATH", help="replace the track FMU by a built-in name or a .fmu path")
 
 
-def _load(args, out=None):
+def load_from_args(args, out=None):
+    """The scenario named by the arguments of add_scenario_overrides, loaded and validated."""
     from orchestrator.scenario import load_scenario
 
     return load_scenario(args.scenario, overrides=args.set, track=args.track, stop_time=args.stop_time, out=out)
@@ -36,15 +36,15 @@ def cmd_run(args) -> int:
     from orchestrator.execution import default_log_path, run_scenario
     from orchestrator.mcap_log import McapObserver
     from orchestrator.observers import ProgressObserver
-    from orchestrator.scene import SceneObserver
+    from railway.scene import scene_observers
 
-    scenario = _load(args, out=args.out)
+    scenario = load_from_args(args, out=args.out)
     observers = []
     log_path = None
     if scenario.log.enabled:
         log_path = default_log_path(scenario)
         mcap = McapObserver(log_path, scenario.log.flush_every_steps, scenario.log.iterations)
-        observers += [mcap, SceneObserver(mcap, scenario)]  # the 3D scene rides on the same writer
+        observers += [mcap, *scene_observers(mcap, scenario)]  # the 3D scene rides on the same writer
     if not args.no_progress:
         observers.append(ProgressObserver())
     try:
@@ -69,7 +69,7 @@ def cmd_validate(args) -> int:
     from orchestrator.slave import FmuSlave
     from orchestrator.wiring import resolve_wiring
 
-    scenario = _load(args)
+    scenario = load_from_args(args)
     paths = resolve_fmu_paths(scenario)
     slaves = {n: FmuSlave(n, p, scenario.fmus[n].parameters) for n, p in paths.items()}
     try:
@@ -96,29 +96,29 @@ def cmd_build(args) -> int:
     return 0
 
 
-def cmd_verify(args) -> int:
-    from orchestrator.verification import verify
-
-    overrides = list(args.set)
-    if args.step is not None:
-        overrides.append(f"simulation.step={args.step!r}")
-    for key, value in (("algorithm", args.algorithm), ("acceleration", args.acceleration)):
-        if value is not None:
-            overrides.append(f"coupling.{key}={json.dumps(value)}")
-    args.set = overrides
-    result = verify(_load(args))
-    print(result.line())
-    if result.max_force_error > args.tol:
-        print(f"verification failed: max_force_error {result.max_force_error:.3g} > tol {args.tol:g}", file=sys.stderr)
-        return 5
-    return 0
-
-
 def cmd_inspect(args) -> int:
     from orchestrator.log_reader import inspect_log
 
     print(inspect_log(Path(args.log)))
     return 0
+
+
+def cmd_sweep(args) -> int:
+    from orchestrator.sweep import load_sweep, run_sweep
+    from railway.scene import scene_observers
+
+    sweep = load_sweep(args.sweep_file, out=args.out)
+    print(f"sweep {sweep.file}: {len(sweep.cases)} cases -> {sweep.out}")
+    df, csv, parquet = run_sweep(sweep, scheduler=args.scheduler, workers=args.workers, progress=not args.no_progress,
+                                 log_extras=scene_observers)
+    failed = df[df.status != "ok"]
+    peaks = [c for c in df.columns if c.endswith(("_min", "_max", "_range"))][:3]
+    cols = [c for c in ("case", "status", *peaks, "iterations_mean", "wall_s") if c in df.columns]
+    print(df[cols].to_string(index=False, float_format=lambda v: f"{v:.6g}"))
+    for _, row in failed.iterrows():
+        print(f"FAILED {row['case']}: {row['error']}")
+    print(f"summary: {csv} and {parquet}; {len(df) - len(failed)} ok, {len(failed)} failed")
+    return 0 if failed.empty else 1
 
 
 def cmd_plot(args) -> int:
@@ -140,12 +140,12 @@ FEATURE_COMMANDS = (
      "point receptance, static stiffness and resonances of a track model"),
     ("fit-lumped", "fmus.track.cli", "add_fit_arguments", "run_fit",
      "fit the lumped_periodic track to the receptance of another track model"),
-    ("reproduce", "orchestrator.reproduce_cli", "add_reproduce_arguments", "run_reproduce",
+    ("verify", "railway.cli", "add_verify_arguments", "run_verify",
+     "compare the co-simulation with the monolithic reference solution of the built-in models"),
+    ("reproduce", "railway.cli", "add_reproduce_arguments", "run_reproduce",
      "reproduce the source paper's study: Part I, dynamic runs over the crack, figures and report"),
-    ("layout", "orchestrator.reproduce_cli", "add_layout_arguments", "run_layout",
+    ("layout", "railway.cli", "add_layout_arguments", "run_layout",
      "write the Foxglove layout for replaying railcosim MCAP logs"),
-    ("sweep", "orchestrator.reproduce_cli", "add_sweep_arguments", "run_sweep",
-     "run a grid of scenarios on Dask: one MCAP per case and a summary table"),
 )
 
 
@@ -174,13 +174,13 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command")
 
     p = sub.add_parser("run", help="run a scenario (default: the shipped default scenario) and log it to MCAP")
-    _add_scenario_overrides(p)
+    add_scenario_overrides(p)
     p.add_argument("--out", help="MCAP file or folder (overrides log.path)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("validate", help="check a scenario against its FMUs without running it")
-    _add_scenario_overrides(p)
+    add_scenario_overrides(p)
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("build", help="build the built-in FMUs into fmus/build/ (only stale ones unless --force)")
@@ -188,13 +188,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true")
     p.set_defaults(func=cmd_build)
 
-    p = sub.add_parser("verify", help="compare the co-simulation with the monolithic reference solution")
-    _add_scenario_overrides(p)
-    p.add_argument("--step", type=float, help="macro step (s)")
-    p.add_argument("--algorithm", help="coupling algorithm")
-    p.add_argument("--acceleration", help="acceleration scheme")
-    p.add_argument("--tol", type=float, default=0.01, help="max force error relative to the static load (default 0.01)")
-    p.set_defaults(func=cmd_verify)
 
     p = sub.add_parser("inspect", help="print topics, message counts, time range and metadata of an MCAP log")
     p.add_argument("log")
@@ -205,6 +198,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("signals", nargs="+", help="INSTANCE.VARIABLE (FMI name) or /topic.field")
     p.add_argument("--out", help="PNG file (default: next to the log)")
     p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser("sweep", help="run a grid of scenarios on Dask: one MCAP per case and a summary table")
+    p.add_argument("sweep_file", metavar="SWEEP_FILE", help="sweep TOML (grid, choices, cases: see docs/reproduction.md)")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: the file's 'out' or sweep_<name>)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address of an existing cluster")
+    p.add_argument("--workers", type=int, help="local Dask workers (default: one per core)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
 
     _add_feature_commands(sub)
     return parser

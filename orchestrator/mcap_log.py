@@ -53,7 +53,7 @@ class McapObserver(Observer):
 
     @property
     def context(self):
-        """The run's foxglove.Context (None before on_start): other observers (orchestrator.scene) create
+        """The run's foxglove.Context (None before on_start): other observers (railway.scene) create
         their channels on it so that their messages go into this observer's MCAP file."""
         return getattr(self, "_ctx", None)
 

@@ -6,7 +6,7 @@ Sweep file (TOML; paths relative to it)::
     stop_time = 0.3                      # optional, s, for every case
     out = "sweep_out"                    # optional; default: sweep_<file stem> next to the file
     set = ['coupling.rel_tol=1e-7']      # optional overrides for every case (KEY=VALUE as in --set)
-    scene = true                         # optional: also write the 3D scene into each MCAP
+    scene = true                         # optional: also write the application's 3D scene into each MCAP
 
     [grid]                               # cartesian product of the axes, in the order written
     "fmus.vehicle.parameters.speed_m_per_s" = [11.11, 16.67, 22.22]   # any scenario key
@@ -24,8 +24,8 @@ Sweep file (TOML; paths relative to it)::
 Special axis/case keys: ``track`` (built-in name or .fmu path), ``stop_time`` (s). A case that fails
 (bad parameter, FMU error, no convergence, a crashed worker) gets status ``failed`` and its error text
 in the table; the others go on. Table columns: case, status, error, one column per axis, wall_s,
-steps, iterations_total/mean/max, nonconverged_steps, per wheel ``Fz<i>_max_N``, ``Fz<i>_min_N``,
-``Fz<i>_range_N`` (the contact forces, found by the output names ``wheel[i].Fz``), and ``log``.
+steps, iterations_total/mean/max, nonconverged_steps, ``<instance>.<output>_min``, ``_max`` and ``_range``
+of every output on the coupling loop's cut (the contact forces in a railway scenario), and ``log``.
 Written as ``summary.csv`` and ``summary.parquet`` in the output folder; MCAPs in ``cases/``.
 
 Dask: a LocalCluster of process workers, one thread each (FMUs run in the worker's interpreter,
@@ -49,10 +49,10 @@ import numpy as np
 
 from orchestrator.errors import ScenarioError
 
+LogExtras = Callable[[Any, Any], list]  # (McapObserver, Scenario) -> observers writing into that MCAP
 SWEEP_KEYS = {"scenario", "stop_time", "out", "set", "grid", "choices", "cases", "scene"}
 CASE_KEYS = {"name", "set", "track", "stop_time"}
 SPECIAL_AXES = ("track", "stop_time")
-N_WHEELS = 4
 
 
 @dataclass
@@ -207,18 +207,14 @@ def load_sweep(path: str | Path, out: str | Path | None = None) -> Sweep:
 # one case (runs in a worker)
 
 
-def _force_stats(memory) -> dict[str, float]:
-    info = memory.info
+def _peak_stats(peaks: dict[str, float]) -> dict[str, float]:
+    """``<signal>_min``, ``_max``, ``_range`` columns from RunSummary.peak_outputs ("<signal> min"/"max")."""
     row = {}
-    for name, inst in info.instances.items():
-        outs = [p.name for p in inst.outputs]
-        if all(f"wheel[{i}].Fz" in outs for i in range(1, N_WHEELS + 1)):
-            for i in range(1, N_WHEELS + 1):
-                F = memory.series(name, f"wheel[{i}].Fz")
-                row[f"Fz{i}_max_N"] = float(F.max())
-                row[f"Fz{i}_min_N"] = float(F.min())
-                row[f"Fz{i}_range_N"] = float(F.max() - F.min())
-            break
+    for key, value in peaks.items():
+        signal, _, kind = key.rpartition(" ")
+        row[f"{signal}_{kind}"] = value
+        if kind == "max":
+            row[f"{signal}_range"] = value - peaks[f"{signal} min"]
     return row
 
 
@@ -232,8 +228,12 @@ def _all_series(memory) -> dict[str, np.ndarray]:
     return out
 
 
-def run_case(case: Case, out_dir: str | Path | None, scene: bool = False, keep_series: bool = False) -> CaseResult:
-    """Run one case (in this process); never raises for a failure of the case itself."""
+def run_case(case: Case, out_dir: str | Path | None, log_extras: LogExtras | None = None,
+             keep_series: bool = False) -> CaseResult:
+    """Run one case (in this process); never raises for a failure of the case itself.
+
+    ``log_extras(mcap, scenario)`` gives observers that write into the case's MCAP beside the signals
+    (an application's 3D scene); it must be picklable (a module-level function) to reach Dask workers."""
     from orchestrator.execution import run_scenario
     from orchestrator.mcap_log import McapObserver
     from orchestrator.observers import MemoryObserver
@@ -250,15 +250,13 @@ def run_case(case: Case, out_dir: str | Path | None, scene: bool = False, keep_s
             log_path = Path(out_dir) / f"{case.name}.mcap"
             mcap = McapObserver(log_path, scenario.log.flush_every_steps, scenario.log.iterations)
             observers.insert(0, mcap)
-            if scene:
-                from orchestrator.scene import SceneObserver
-
-                observers.insert(1, SceneObserver(mcap, scenario))
+            if log_extras is not None:
+                observers[1:1] = log_extras(mcap, scenario)
         summary = run_scenario(scenario, observers)
         row |= {"wall_s": summary.wall_seconds, "steps": summary.steps, "iterations_total": summary.total_iterations,
                 "iterations_mean": summary.total_iterations / max(summary.steps, 1),
                 "iterations_max": summary.max_iterations, "nonconverged_steps": summary.nonconverged_steps}
-        row |= _force_stats(memory)
+        row |= _peak_stats(summary.peak_outputs)
         row["log"] = str(log_path) if log_path else ""
         return CaseResult(case, row, _all_series(memory) if keep_series else None)
     except Exception as exc:  # a failed case is a row, not the end of the sweep
@@ -295,7 +293,7 @@ def _failed_row(case: Case, exc: BaseException) -> dict[str, Any]:
 
 
 def run_cases(cases: list[Case], out_dir: str | Path | None, scheduler: str | None = None, workers: int | None = None,
-              scene: bool = False, keep_series: bool = False, progress: bool = True,
+              log_extras: LogExtras | None = None, keep_series: bool = False, progress: bool = True,
               on_result: Callable[[CaseResult], None] | None = None) -> list[CaseResult]:
     """Run the cases on Dask (LocalCluster unless ``scheduler``); results in the order of ``cases``."""
     import os
@@ -316,7 +314,7 @@ def run_cases(cases: list[Case], out_dir: str | Path | None, scheduler: str | No
     results: dict[int, CaseResult] = {}
     bar = None
     try:
-        futures = {client.submit(run_case, c, str(out_dir) if out_dir is not None else None, scene, keep_series,
+        futures = {client.submit(run_case, c, str(out_dir) if out_dir is not None else None, log_extras, keep_series,
                                  key=f"railcosim-case-{k}-{c.name}", pure=False, retries=0): k
                    for k, c in enumerate(cases)}
         if progress:
@@ -372,10 +370,12 @@ def write_table(df, out_dir: str | Path) -> tuple[Path, Path]:
     return csv, parquet
 
 
-def run_sweep(sweep: Sweep, scheduler: str | None = None, workers: int | None = None, progress: bool = True):
-    """Run a loaded sweep; returns (DataFrame, csv path, parquet path)."""
-    results = run_cases(sweep.cases, sweep.out / "cases", scheduler=scheduler, workers=workers, scene=sweep.scene,
-                        progress=progress)
+def run_sweep(sweep: Sweep, scheduler: str | None = None, workers: int | None = None, progress: bool = True,
+              log_extras: LogExtras | None = None):
+    """Run a loaded sweep; returns (DataFrame, csv path, parquet path). ``log_extras`` as in run_case, used
+    when the sweep file asks for the scene."""
+    results = run_cases(sweep.cases, sweep.out / "cases", scheduler=scheduler, workers=workers,
+                        log_extras=log_extras if sweep.scene else None, progress=progress)
     df = summary_table(results)
     csv, parquet = write_table(df, sweep.out)
     return df, csv, parquet

@@ -12,7 +12,7 @@ from orchestrator.execution import run_scenario
 from orchestrator.mcap_log import McapObserver
 from orchestrator.observers import MemoryObserver
 from orchestrator.scenario import load_scenario
-from orchestrator.verification import verify
+from railway.verification import verify
 
 
 @pytest.fixture(scope="module")

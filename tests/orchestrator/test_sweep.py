@@ -40,19 +40,19 @@ def test_grid_of_ten_runs_on_local_cluster_and_matches_serial_runs(sweep_run):
     ok = df[df.status == "ok"]
     assert len(ok) == 10
     serial = summary_table([run_case(c, None) for c in sweep.cases[:10]])
-    cols = [c for c in ok.columns if c.startswith("Fz") or c.startswith("iterations") or c in ("steps", "nonconverged_steps")]
+    cols = [c for c in ok.columns if c.startswith("wheel_rail.") or c.startswith("iterations") or c in ("steps", "nonconverged_steps")]
     assert len(cols) == 4 * 3 + 5
     pd.testing.assert_frame_equal(ok[cols].reset_index(drop=True), serial[cols].reset_index(drop=True),
                                   check_dtype=False)
-    assert (ok["Fz1_range_N"] > 0).all()
-    deep = ok[ok.dip == "deep"].Fz1_min_N.to_numpy()
-    shallow = ok[ok.dip == "shallow"].Fz1_min_N.to_numpy()
+    assert (ok["wheel_rail.wheel[1].Fz_range"] > 0).all()
+    deep = ok[ok.dip == "deep"]["wheel_rail.wheel[1].Fz_min"].to_numpy()
+    shallow = ok[ok.dip == "shallow"]["wheel_rail.wheel[1].Fz_min"].to_numpy()
     assert (deep < shallow).all()  # the deeper dip unloads wheel 1 more at every speed
     for log in ok["log"]:
         assert log.endswith(".mcap") and (sweep.out / "cases").exists()
     back_csv, back_pq = pd.read_csv(csv), pd.read_parquet(parquet)
     assert list(back_csv.case) == list(df.case) == list(back_pq.case)
-    assert back_pq.Fz1_min_N.to_numpy()[:10] == pytest.approx(ok.Fz1_min_N.to_numpy())
+    assert back_pq["wheel_rail.wheel[1].Fz_min"].to_numpy()[:10] == pytest.approx(ok["wheel_rail.wheel[1].Fz_min"].to_numpy())
 
 
 def test_failed_case_is_reported_and_others_complete(sweep_run):

@@ -4,7 +4,7 @@ import pytest
 
 from orchestrator.cli import main
 from orchestrator.scenario import load_scenario
-from orchestrator.verification import verify
+from railway.verification import verify
 
 DEEP_DIP = ["fmus.vehicle.parameters.speed_m_per_s=33.3", "fmus.wheel_rail.parameters.irregularity.right.depth_m=2e-3",
             "fmus.wheel_rail.parameters.irregularity.right.length_m=0.3",

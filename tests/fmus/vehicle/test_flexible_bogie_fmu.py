@@ -2,7 +2,7 @@
 
 References: fmpy's own validator; bit-identity of a restored FMU state (FMI 2.0 get/setFMUstate);
 the static equilibrium (static loads in, zero deviation out); the monolithic reference solution of
-orchestrator.verification (DOP853 at tight tolerances on the same FMI-free models).
+railway.verification (DOP853 at tight tolerances on the same FMI-free models).
 """
 import fmpy
 import numpy as np
@@ -126,7 +126,7 @@ def test_default_scenario_runs_with_the_flexible_vehicle():
 
 def test_cosimulation_matches_the_monolithic_reference():
     from orchestrator.scenario import load_scenario
-    from orchestrator.verification import verify
+    from railway.verification import verify
 
     scenario = load_scenario(overrides=['fmus.vehicle.fmu="flexible_bogie"', "log.enabled=false"], stop_time=0.02)
     result = verify(scenario)

@@ -349,3 +349,8 @@ class SceneObserver(Observer):
                                     meta | {f"wheel_{i + 1}_Fz_N": f"{float(F[i]):.1f}" for i in range(N_WHEELS)},
                                     arrows=arrows))
         return SceneUpdate(deletions=[], entities=entities)
+
+
+def scene_observers(mcap_observer, scenario) -> list[Observer]:
+    """The observers that add the 3D scene to a run's MCAP (the ``log_extras`` of orchestrator.sweep)."""
+    return [SceneObserver(mcap_observer, scenario)]

@@ -5,7 +5,7 @@ import re
 import numpy as np
 import pytest
 
-from orchestrator.reproduce import (StudyConfig, first_exceedance, irregularity_profile, read_part1, reproduce,
+from railway.reproduce import (StudyConfig, first_exceedance, irregularity_profile, read_part1, reproduce,
                                     PartI)
 
 SMALL_PART1 = dict(surface_size=1.0e-3, step=1.0e-3, x_start=-10e-3, x_end=30e-3, contact_halfwidth=10e-3)

@@ -1,4 +1,4 @@
-"""Front ends of ``railcosim reproduce``, ``railcosim layout`` and ``railcosim sweep`` (FEATURE_COMMANDS rows).
+"""Front ends of ``railcosim reproduce``, ``railcosim layout`` and ``railcosim verify`` (FEATURE_COMMANDS rows).
 
 Each pair ``add_*_arguments(parser)`` / ``run_*(args) -> int`` follows the FEATURE_COMMANDS contract of
 orchestrator/cli.py: user mistakes raise ScenarioError / ValueError / FileNotFoundError with actionable text.
@@ -23,7 +23,7 @@ def add_reproduce_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run_reproduce(args) -> int:
-    from orchestrator.reproduce import StudyConfig, reproduce
+    from railway.reproduce import StudyConfig, reproduce
 
     changes = {}
     if args.speeds:
@@ -56,7 +56,7 @@ def add_layout_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run_layout(args) -> int:
-    from orchestrator.layout import write_layout
+    from railway.layout import write_layout
 
     path = write_layout(args.out)
     print(f"Foxglove layout written to {path}; in Foxglove: Layouts > Import from file..., then open a "
@@ -64,25 +64,34 @@ def run_layout(args) -> int:
     return 0
 
 
-def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("sweep_file", metavar="SWEEP_FILE", help="sweep TOML (grid, choices, cases: see docs/reproduction.md)")
-    p.add_argument("--out", metavar="DIR", help="output folder (default: the file's 'out' or sweep_<name>)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address of an existing cluster")
-    p.add_argument("--workers", type=int, help="local Dask workers (default: one per core)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+def add_verify_arguments(p: argparse.ArgumentParser) -> None:
+    from orchestrator.cli import add_scenario_overrides
+
+    add_scenario_overrides(p)
+    p.add_argument("--step", type=float, help="macro step (s)")
+    p.add_argument("--algorithm", help="coupling algorithm")
+    p.add_argument("--acceleration", help="acceleration scheme")
+    p.add_argument("--tol", type=float, default=0.01, help="max force error relative to the static load (default 0.01)")
 
 
-def run_sweep(args) -> int:
-    from orchestrator.sweep import load_sweep, run_sweep as _run
+def run_verify(args) -> int:
+    """Exit 5 when the co-simulation's largest force error exceeds --tol."""
+    import json
+    import sys
 
-    sweep = load_sweep(args.sweep_file, out=args.out)
-    print(f"sweep {sweep.file}: {len(sweep.cases)} cases -> {sweep.out}")
-    df, csv, parquet = _run(sweep, scheduler=args.scheduler, workers=args.workers, progress=not args.no_progress)
-    failed = df[df.status != "ok"]
-    cols = [c for c in ("case", "status", "Fz1_min_N", "Fz1_max_N", "Fz1_range_N", "iterations_mean", "wall_s")
-            if c in df.columns]
-    print(df[cols].to_string(index=False, float_format=lambda v: f"{v:.6g}"))
-    for _, row in failed.iterrows():
-        print(f"FAILED {row['case']}: {row['error']}")
-    print(f"summary: {csv} and {parquet}; {len(df) - len(failed)} ok, {len(failed)} failed")
-    return 0 if failed.empty else 1
+    from orchestrator.cli import load_from_args
+    from railway.verification import verify
+
+    overrides = list(args.set)
+    if args.step is not None:
+        overrides.append(f"simulation.step={args.step!r}")
+    for key, value in (("algorithm", args.algorithm), ("acceleration", args.acceleration)):
+        if value is not None:
+            overrides.append(f"coupling.{key}={json.dumps(value)}")
+    args.set = overrides
+    result = verify(load_from_args(args))
+    print(result.line())
+    if result.max_force_error > args.tol:
+        print(f"verification failed: max_force_error {result.max_force_error:.3g} > tol {args.tol:g}", file=sys.stderr)
+        return 5
+    return 0

@@ -693,8 +693,10 @@ def reproduce(out: str | Path, cfg: StudyConfig | None = None, progress: bool = 
     import os
 
     workers = cfg.workers or max(1, min(len(cases), os.cpu_count() or 1))
-    results = run_cases(cases, out / "runs", scheduler=cfg.scheduler, workers=workers, scene=cfg.scene,
-                        keep_series=True, progress=progress)
+    from railway.scene import scene_observers
+
+    results = run_cases(cases, out / "runs", scheduler=cfg.scheduler, workers=workers,
+                        log_extras=scene_observers if cfg.scene else None, keep_series=True, progress=progress)
     t_sweep = time.perf_counter() - t1
     t2 = time.perf_counter()
     write_table(summary_table(results), out / "runs")

@@ -1,4 +1,4 @@
-"""3D scene in the MCAP log (orchestrator.scene) and the shipped Foxglove layout (orchestrator.layout).
+"""3D scene in the MCAP log (railway.scene) and the shipped Foxglove layout (railway.layout).
 
 Every scene message is decoded with the protobuf schema stored in the file and checked field by field:
 every singular sub-message (timestamp, pose, size, colour, ...) must be set, as Foxglove needs them.
@@ -11,11 +11,11 @@ import pytest
 from mcap.reader import make_reader
 
 from orchestrator.execution import run_scenario
-from orchestrator.layout import check_layout, layout_signals, layout_topics, load_layout, write_layout
+from railway.layout import check_layout, layout_signals, layout_topics, load_layout, write_layout
 from orchestrator.mcap_log import McapObserver
 from orchestrator.observers import MemoryObserver
 from orchestrator.scenario import load_scenario
-from orchestrator.scene import SceneObserver
+from railway.scene import SceneObserver
 
 STOP = 0.03
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from orchestrator.execution import run_scenario
-from orchestrator.monolithic import N_WHEELS, _roles, check_contract_wiring, solve_reference
+from railway.monolithic import N_WHEELS, _roles, check_contract_wiring, solve_reference
 from orchestrator.observers import MemoryObserver
 from orchestrator.scenario import Scenario
 

@@ -1,6 +1,6 @@
-"""The Foxglove layout shipped with railcosim (orchestrator/foxglove_layout.json, package data).
+"""The Foxglove layout shipped with railcosim (railway/foxglove_layout.json, package data).
 
-Panels: a 3D view of /scene/track and /scene/bogie following the ``bogie`` frame (orchestrator.scene),
+Panels: a 3D view of /scene/track and /scene/bogie following the ``bogie`` frame (railway.scene),
 the four wheel-rail normal forces, the wheel and rail heights under the right wheels, the coupling
 diagnostics (/cosim/coupling: iterations, residual/tolerance, converged) and the run log (/cosim/log).
 The file is in the format Foxglove's "Import from file..." reads (``configById`` + ``layout`` mosaic tree,
