@@ -1,8 +1,8 @@
 """FMU slaves: the one place where the master talks to fmpy.
 
 Lifecycle (enforced; a call out of order raises RuntimeError):
-``FmuSlave(...)`` reads and unpacks the FMU -> ``select_ports`` -> ``instantiate(start)``
-(instantiate, parameters, setupExperiment, enterInitializationMode) -> any number of
+``FmuSlave(...)`` checks the FMU archive (orchestrator.fmu_archive) -> ``select_ports`` -> ``instantiate(start)``
+(unpack, instantiate, parameters, setupExperiment, enterInitializationMode) -> any number of
 ``set_inputs``/``get_outputs`` in initialization mode -> ``exit_initialization`` -> repeated
 ``do_step`` with ``set_inputs``/``get_outputs``/state calls -> ``close`` (terminate and
 freeInstance; idempotent, safe on every path). Any mock with the same methods serves the
@@ -10,8 +10,6 @@ coupling algorithms.
 """
 from __future__ import annotations
 
-import hashlib
-import shutil
 import sys
 import time
 from ctypes import byref
@@ -20,7 +18,8 @@ from typing import Protocol
 
 import numpy as np
 
-from orchestrator.errors import FmuError, ScenarioError
+from orchestrator import fmu_archive
+from orchestrator.errors import FmuError
 
 FMI_STATUS = {0: "fmi2OK", 1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal", 5: "fmi2Pending"}
 
@@ -58,21 +57,19 @@ class FmuSlave:
     # pythonfmu FMUs in one process may call the logger callback of another instance; messages are
     # routed by the instance name the FMU passes
     _instances: dict[str, "FmuSlave"] = {}
+    # (instance, FMI function, perf_counter at its start) of the FMU call in progress, for the watchdog
+    current_call: tuple[str, str, float] | None = None
 
     def __init__(self, name: str, path: Path, parameters: dict | None = None):
-        import fmpy
-
         self.name = name
         self.path = Path(path)
         self.parameters = dict(parameters or {})
-        self.model_description = fmpy.read_model_description(str(self.path), validate=False)
-        md = self.model_description
-        if md.coSimulation is None:
-            raise ScenarioError([f"{self.path}: FMU '{name}' does not support co-simulation"])
+        self.archive = fmu_archive.check_fmu(self.path)  # nothing runs or is unpacked before this passes
+        md = self.model_description = self.archive.model_description
         self.can_get_set_state = bool(md.coSimulation.canGetAndSetFMUstate)
         self.variables = {v.name: v for v in md.modelVariables}
-        self.sha256 = hashlib.sha256(self.path.read_bytes()).hexdigest()
-        self._unzip_dir = fmpy.extract(str(self.path))
+        self.sha256 = self.archive.sha256
+        self._unzip_dir = None  # unpacked at instantiate
         self._fmu = None
         self._phase = "loaded"
         self.messages: list[str] = []
@@ -99,6 +96,7 @@ class FmuSlave:
         from fmpy.fmi1 import FMICallException
 
         t0 = time.perf_counter()
+        FmuSlave.current_call = (self.name, function, t0)
         try:
             return fn(*args, **kwargs)
         except FMICallException as exc:
@@ -106,6 +104,7 @@ class FmuSlave:
         except Exception as exc:
             raise FmuError(self.name, function, f"failure ({exc})", self.messages) from None
         finally:
+            FmuSlave.current_call = None
             self.seconds_inside += time.perf_counter() - t0
 
     def instantiate(self, start_time: float) -> None:
@@ -117,6 +116,7 @@ class FmuSlave:
         if self._phase != "loaded":
             raise RuntimeError(f"{self.name}: instantiate called in phase {self._phase}")
         md = self.model_description
+        self._unzip_dir = str(fmu_archive.unpack(self.archive))
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self._logger)
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
@@ -165,7 +165,11 @@ class FmuSlave:
         self._require("initialization", "stepping")
         if not self._out_vrs:
             return np.zeros(0)
-        return np.array(self._call("fmi2GetReal", self._fmu.getReal, self._out_vrs))
+        y = np.array(self._call("fmi2GetReal", self._fmu.getReal, self._out_vrs))
+        if not np.isfinite(y).all():  # a NaN would poison the coupling and every later step
+            bad = ", ".join(f"{self.output_names[i]} = {y[i]}" for i in np.flatnonzero(~np.isfinite(y))[:4])
+            raise FmuError(self.name, "fmi2GetReal", f"non-finite outputs ({bad})", self.messages)
+        return y
 
     def do_step(self, t: float, h: float, rollback_possible: bool) -> None:
         self._require("stepping")
@@ -197,4 +201,5 @@ class FmuSlave:
                         pass  # an instance in error state may refuse to terminate; it is still freed
                 fmu.freeInstance()
         finally:
-            shutil.rmtree(self._unzip_dir, ignore_errors=True)
+            fmu_archive.remove(self._unzip_dir)
+            self._unzip_dir = None
