@@ -85,30 +85,47 @@ def dipped_joint(angle: float, length: float, centre: float, blend: float | None
 
 
 def read_profile_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """Read a two-column CSV with header ``x_m,z_m`` (or ``x_m,dz_m``); returns (x, r) in m."""
+    """Read a CSV with header ``x_m,z_m`` (or ``x_m,dz_m``) and exactly two finite numbers per row,
+    x strictly increasing, at least two rows; blank lines and ``#`` comments are skipped. Returns
+    (x, r) in m; a ProfileError names the file and line of the first problem."""
     path = Path(path)
     if not path.is_file():
         raise ProfileError(f"{path}: rail profile file not found")
-    with path.open(newline="") as fh:
-        reader = csv.reader(row for row in fh if row.strip() and not row.lstrip().startswith("#"))
-        header = [h.strip() for h in next(reader, [])]
-        if len(header) != 2 or header[0] != "x_m" or header[1] not in PROFILE_DEPTH_COLUMNS:
-            raise ProfileError(
-                f"{path}: header must be 'x_m,z_m' or 'x_m,dz_m' (position m, depth m positive downward), got {','.join(header)!r}"
-            )
-        rows = []
-        for lineno, row in enumerate(reader, start=2):
-            try:
-                rows.append((float(row[0]), float(row[1])))
-            except (ValueError, IndexError):
-                raise ProfileError(f"{path}:{lineno}: expected two numbers, got {row!r}") from None
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except UnicodeDecodeError as exc:
+        raise ProfileError(f"{path}: not UTF-8 text ({exc})") from None
+    header = None
+    rows: list[tuple[float, float]] = []
+    for lineno, line in enumerate(lines, start=1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        cells = [c.strip() for c in next(csv.reader([line]))]
+        if header is None:
+            header = cells
+            if len(header) != 2 or header[0] != "x_m" or header[1] not in PROFILE_DEPTH_COLUMNS:
+                raise ProfileError(f"{path}:{lineno}: header must be 'x_m,z_m' or 'x_m,dz_m' (position m, depth m "
+                                   f"positive downward), got {','.join(header)!r}")
+            continue
+        if len(cells) != 2:
+            raise ProfileError(f"{path}:{lineno}: expected exactly two columns ({','.join(header)}), "
+                               f"got {len(cells)}: {line.strip()!r}")
+        try:
+            x, r = float(cells[0]), float(cells[1])
+        except ValueError:
+            raise ProfileError(f"{path}:{lineno}: expected two numbers, got {line.strip()!r}") from None
+        if not (np.isfinite(x) and np.isfinite(r)):
+            raise ProfileError(f"{path}:{lineno}: values must be finite, got {line.strip()!r}")
+        if rows and x <= rows[-1][0]:
+            raise ProfileError(f"{path}:{lineno}: x_m = {x:g} does not increase (the row before has {rows[-1][0]:g}); "
+                               "rows must be sorted by strictly increasing x_m")
+        rows.append((x, r))
+    if header is None:
+        raise ProfileError(f"{path}: empty file; expected the header 'x_m,z_m' and at least two rows")
     if len(rows) < 2:
-        raise ProfileError(f"{path}: a profile needs at least two points, got {len(rows)}")
+        raise ProfileError(f"{path}: a profile needs at least two rows, got {len(rows)}")
     data = np.array(rows)
-    x, r = data[:, 0], data[:, 1]
-    if np.any(np.diff(x) <= 0):
-        raise ProfileError(f"{path}: x_m must increase strictly from row to row")
-    return x, r
+    return data[:, 0], data[:, 1]
 
 
 def tabulated_profile(x: np.ndarray, r: np.ndarray, place_deepest_at: float | None = None,

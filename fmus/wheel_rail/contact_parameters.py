@@ -37,9 +37,12 @@ def irregularity_from_parameters(params: dict, rail: str) -> Irregularity:
         placement = params[prefix + "placement"]
         if placement not in PLACEMENTS:
             raise ValueError(f"parameter {prefix}placement must be one of {PLACEMENTS}, got {placement!r}")
-        if placement == "deepest":
-            return profile_from_file(params[prefix + "file"], place_deepest_at=position)
-        return profile_from_file(params[prefix + "file"], shift=position)
+        try:
+            if placement == "deepest":
+                return profile_from_file(params[prefix + "file"], place_deepest_at=position)
+            return profile_from_file(params[prefix + "file"], shift=position)
+        except ValueError as exc:
+            raise ValueError(f"parameter {prefix}file: {exc}") from None
     raise ValueError(f"parameter {prefix}kind must be one of {IRREGULARITY_KINDS}, got {kind!r}")
 
 
