@@ -2,7 +2,8 @@
 
 Patterns: ``instance.wheel[*].z`` pairs with ``instance.wheel[*].Fz`` index by index. Checks:
 instance and variable exist (close names suggested), source is an output, target an input,
-both Real, no input fed twice; parameters exist with a matching type. The master only works with
+both Real, no input fed twice, every input fed unless listed in ``fmus.NAME.unconnected_inputs``;
+parameters exist with a matching type. The master only works with
 the index arrays made here, never with value references.
 """
 from __future__ import annotations
@@ -63,15 +64,31 @@ def _problem_unknown(where: str, ref: str, inst: str, var: str, names) -> str:
     return f"{where}: {ref}: FMU instance '{inst}' has no variable '{var}'{hint}"
 
 
+def _unconnected_input_problems(scenario: Scenario, variables: dict, fed: dict) -> list[str]:
+    """Inputs no connection feeds, unless the scenario lists them in fmus.NAME.unconnected_inputs."""
+    problems = []
+    for name, entry in scenario.fmus.items():
+        names = list(variables[name])
+        allowed = {var for pattern in entry.unconnected_inputs for var in _expand(pattern, names).values()}
+        missing = [v for v, sv in variables[name].items()
+                   if sv.causality == "input" and (name, v) not in fed and v not in allowed]
+        if missing:
+            problems.append(f"{scenario.where(f'fmus.{name}')}: input{'s' if len(missing) > 1 else ''} of '{name}' "
+                            f"not connected: {', '.join(missing)}; connect them in [[connections]], or list them in "
+                            f"fmus.{name}.unconnected_inputs (names or [*] patterns) to leave them at their start values")
+    return problems
+
+
 def resolve_wiring(scenario: Scenario, model_descriptions: dict) -> Wiring:
     """Resolve and check all connections and parameters; raises ScenarioError listing every problem."""
-    where = str(scenario.file)
+    where = scenario.where("connections")
     problems: list[str] = []
     variables = {name: {v.name: v for v in md.modelVariables} for name, md in model_descriptions.items()}
 
     for name, entry in scenario.fmus.items():
         vars_ = variables[name]
         for pname, value in entry.parameters.items():
+            where = scenario.where(f"fmus.{name}.parameters.{pname}")
             var = vars_.get(pname)
             params = [v for v, sv in vars_.items() if sv.causality == "parameter"]
             if var is None or var.causality != "parameter":
@@ -83,6 +100,7 @@ def resolve_wiring(scenario: Scenario, model_descriptions: dict) -> Wiring:
             elif var.type == "String" and not isinstance(value, str):
                 problems.append(f"{where}: fmus.{name}.parameters.{pname} must be a string, got {value!r}")
 
+    where = scenario.where("connections")
     connections: list[tuple[str, str, str, str]] = []
     fed: dict[tuple[str, str], str] = {}
     for k, (src_ref, dst_ref) in enumerate(scenario.connections):
@@ -119,6 +137,7 @@ def resolve_wiring(scenario: Scenario, model_descriptions: dict) -> Wiring:
             fed[(dst_inst, d)] = f"{src_inst}.{s}"
             connections.append((src_inst, s, dst_inst, d))
 
+    problems += _unconnected_input_problems(scenario, variables, fed)
     order = scenario.coupling.order or list(scenario.fmus)
     if problems:
         raise ScenarioError(problems)

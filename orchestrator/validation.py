@@ -1,0 +1,89 @@
+"""Validation of a scenario in one pass: every problem of every phase reported at once.
+
+Phases, each run as far as the earlier ones allow: the scenario file (TOML types, keys, times),
+the FMU archives (orchestrator.fmu_archive; nothing is run or unpacked), the connections and
+parameters against the model descriptions (orchestrator.wiring), the parameters of built-in FMUs
+against their models, and the log target. ``railcosim validate`` and ``railcosim run`` both call
+``validate_scenario``, so they accept and refuse the same scenarios.
+"""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+from orchestrator.errors import ScenarioError
+from orchestrator.scenario import Scenario, load_scenario
+
+
+@dataclasses.dataclass
+class Validated:
+    scenario: Scenario
+    wiring: object  # orchestrator.wiring.Wiring
+
+
+def _fmu_problems(scenario: Scenario) -> tuple[dict, list[str]]:
+    """Model descriptions of the FMUs whose archives pass the checks, and the problems of the others."""
+    from orchestrator.execution import resolve_fmu_paths
+    from orchestrator.fmu_archive import check_fmu
+
+    problems: list[str] = []
+    descriptions = {}
+    try:
+        paths = resolve_fmu_paths(scenario)
+    except ScenarioError as exc:
+        return {}, exc.problems
+    for name, path in paths.items():
+        try:
+            descriptions[name] = check_fmu(path).model_description
+        except ScenarioError as exc:
+            key = f"fmus.{name}.fmu"
+            problems += [f"{scenario.where(key)}: {key}: {p}" for p in exc.problems]
+    return descriptions, problems
+
+
+def _restricted(scenario: Scenario, loaded: set[str]) -> Scenario:
+    """The scenario without the instances whose FMU could not be read, and their connections."""
+    connections = [(a, b) for a, b in scenario.connections
+                   if a.split(".", 1)[0] in loaded and b.split(".", 1)[0] in loaded]
+    order = scenario.coupling.order
+    coupling = dataclasses.replace(scenario.coupling, order=[n for n in order if n in loaded] if order else None)
+    return dataclasses.replace(scenario, fmus={n: e for n, e in scenario.fmus.items() if n in loaded},
+                               connections=connections, coupling=coupling)
+
+
+def check_loaded(scenario: Scenario) -> tuple[list[str], object]:
+    """Problems of a scenario whose file parsed (FMU archives, wiring, parameters, log target), and the
+    wiring if it resolved."""
+    from orchestrator.execution import check_builtin_parameters, default_log_path
+    from orchestrator.mcap_log import log_target_problems
+    from orchestrator.wiring import resolve_wiring
+
+    descriptions, problems = _fmu_problems(scenario)
+    partial = _restricted(scenario, set(descriptions))
+    wiring = None
+    try:
+        wiring = resolve_wiring(partial, descriptions)
+    except ScenarioError as exc:
+        problems += exc.problems
+    try:
+        check_builtin_parameters(partial)
+    except ScenarioError as exc:
+        problems += exc.problems
+    if scenario.log.enabled:
+        problems += [f"{scenario.where('log.path')}: log.path: {p}"
+                     for p in log_target_problems(default_log_path(scenario), scenario.log.overwrite)]
+    return problems, wiring
+
+
+def validate_scenario(path: str | Path | None = None, **load_args) -> Validated:
+    """Load a scenario (arguments of orchestrator.scenario.load_scenario) and check everything;
+    raises one ScenarioError listing every problem found."""
+    problems: list[str] = []
+    scenario = load_scenario(path, problems=problems, **load_args)
+    wiring = None
+    if scenario is not None:
+        more, wiring = check_loaded(scenario)
+        problems += more
+    if problems:
+        raise ScenarioError(problems)
+    return Validated(scenario, wiring)
