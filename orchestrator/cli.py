@@ -1,19 +1,29 @@
 """The railcosim command line. User mistakes print a message and exit 2; internal faults show a traceback.
 
-Exit codes: 0 success, 1 internal fault, 2 scenario/input problem, 3 coupling did not converge,
-4 an FMU reported an error, 5 verification above tolerance, 130 interrupted.
+Exit codes: 0 success, 1 internal fault, 2 scenario/input/output problem, 3 coupling did not
+converge, 4 an FMU failed (an error status, non-finite outputs, a call over simulation.step_timeout),
+5 verification above tolerance, 128 + signal number when stopped by a signal: 130 SIGINT (Ctrl-C),
+143 SIGTERM, 129 SIGHUP (docs/reliability.md).
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import signal
 import sys
 from pathlib import Path
 
-from orchestrator.errors import CouplingError, FmuError, RailcosimError, ScenarioError
+from orchestrator.errors import (
+    CouplingError,
+    FmuError,
+    OutputError,
+    RailcosimError,
+    ScenarioError,
+)
+from orchestrator.interrupts import RunInterrupted
 
-EXIT_CODES = ((ScenarioError, 2), (CouplingError, 3), (FmuError, 4))
+EXIT_CODES = ((ScenarioError, 2), (OutputError, 2), (CouplingError, 3), (FmuError, 4))
 
 
 def add_scenario_overrides(p: argparse.ArgumentParser) -> None:
@@ -25,11 +35,22 @@ def add_scenario_overrides(p: argparse.ArgumentParser) -> None:
     p.add_argument("--track", metavar="NAME|PATH", help="replace the track FMU by a built-in name or a .fmu path")
 
 
+def _load_args(args, out=None) -> dict:
+    return {"overrides": args.set, "track": args.track, "stop_time": args.stop_time, "out": out}
+
+
 def load_from_args(args, out=None):
-    """The scenario named by the arguments of add_scenario_overrides, loaded and validated."""
+    """The scenario named by the arguments of add_scenario_overrides, loaded (structure checked only)."""
     from orchestrator.scenario import load_scenario
 
-    return load_scenario(args.scenario, overrides=args.set, track=args.track, stop_time=args.stop_time, out=out)
+    return load_scenario(args.scenario, **_load_args(args, out))
+
+
+def validate_from_args(args, out=None):
+    """The scenario named by the arguments, with every check of every phase done at once."""
+    from orchestrator.validation import validate_scenario
+
+    return validate_scenario(args.scenario, **_load_args(args, out))
 
 
 def cmd_run(args) -> int:
@@ -38,20 +59,26 @@ def cmd_run(args) -> int:
     from orchestrator.observers import ProgressObserver
     from railway.scene import scene_observers
 
-    scenario = load_from_args(args, out=args.out)
+    overrides = list(args.set) + (["log.overwrite=true"] if args.force else [])
+    args.set = overrides
+    scenario = validate_from_args(args, out=args.out).scenario
     observers = []
-    log_path = None
+    mcap = None
     if scenario.log.enabled:
-        log_path = default_log_path(scenario)
-        mcap = McapObserver(log_path, scenario.log.flush_every_steps, scenario.log.iterations)
+        mcap = McapObserver(default_log_path(scenario), scenario.log.flush_every_steps, scenario.log.iterations,
+                            overwrite=scenario.log.overwrite)
+        mcap.open()  # now, before the FMUs load: a log path that cannot be written fails at once
         observers += [mcap, *scene_observers(mcap, scenario)]  # the 3D scene rides on the same writer
     if not args.no_progress:
         observers.append(ProgressObserver())
     try:
         s = run_scenario(scenario, observers)
-    except RailcosimError:
-        if log_path is not None:
-            print(f"partial log written to {log_path}", file=sys.stderr)
+    except BaseException:
+        if mcap is not None:
+            with contextlib.suppress(RailcosimError):
+                mcap.close()  # idempotent; the run closed it already unless it failed before starting
+            if mcap.started and mcap.path.is_file():
+                _report(f"partial log written to {mcap.path}")
         raise
     print(f"run finished: {s.steps} steps of {scenario.step_ns * 1e-9:g} s in {s.wall_seconds:.2f} s wall "
           f"({s.seconds_inside_fmus:.2f} s inside FMUs); iterations total {s.total_iterations}, "
@@ -60,25 +87,14 @@ def cmd_run(args) -> int:
         print(f"warning: {s.nonconverged_steps} steps accepted without convergence")
     for key, value in s.peak_outputs.items():
         print(f"  {key}: {value:.6g}")
-    print(f"log: {log_path}" if log_path else "log: disabled (log.enabled = false)")
+    print(f"log: {mcap.path}" if mcap else "log: disabled (log.enabled = false)")
     return 0
 
 
 def cmd_validate(args) -> int:
-    from orchestrator.execution import check_builtin_parameters, resolve_fmu_paths
-    from orchestrator.slave import FmuSlave
-    from orchestrator.wiring import resolve_wiring
-
-    scenario = load_from_args(args)
-    paths = resolve_fmu_paths(scenario)
-    slaves = {n: FmuSlave(n, p, scenario.fmus[n].parameters) for n, p in paths.items()}
-    try:
-        wiring = resolve_wiring(scenario, {n: s.model_description for n, s in slaves.items()})
-        check_builtin_parameters(scenario)
-    finally:
-        for s in slaves.values():
-            s.close()
-    print(f"{scenario.file}: valid: {len(scenario.fmus)} FMUs, {len(wiring.connections)} connections, "
+    checked = validate_from_args(args)
+    scenario = checked.scenario
+    print(f"{scenario.file}: valid: {len(scenario.fmus)} FMUs, {len(checked.wiring.connections)} connections, "
           f"{scenario.n_steps} steps of {scenario.step_ns * 1e-9:g} s, {scenario.coupling.algorithm}/"
           f"{scenario.coupling.acceleration}")
     return 0
@@ -100,6 +116,17 @@ def cmd_inspect(args) -> int:
     from orchestrator.log_reader import inspect_log
 
     print(inspect_log(Path(args.log)))
+    return 0
+
+
+def cmd_recover(args) -> int:
+    from orchestrator.log_recovery import recover
+
+    log = Path(args.log)
+    out = Path(args.out) if args.out else log.with_name(f"{log.stem}.recovered.mcap")
+    scan = recover(log, out, overwrite=args.force)
+    print(f"{log}: {scan.describe()}")
+    print(f"recovered {scan.messages} messages on {len(scan.counts)} topics into {out} (complete and indexed)")
     return 0
 
 
@@ -176,6 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="run a scenario (default: the shipped default scenario) and log it to MCAP")
     add_scenario_overrides(p)
     p.add_argument("--out", help="MCAP file or folder (overrides log.path)")
+    p.add_argument("--force", action="store_true", help="replace an existing log file (log.overwrite = true)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
 
@@ -189,9 +217,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_build)
 
 
-    p = sub.add_parser("inspect", help="print topics, message counts, time range and metadata of an MCAP log")
+    p = sub.add_parser("inspect", help="print topics, message counts, time range and metadata of an MCAP log "
+                                       "(an unfinished one up to its last complete chunk)")
     p.add_argument("log")
     p.set_defaults(func=cmd_inspect)
+
+    p = sub.add_parser("recover", help="rewrite an unfinished MCAP log (a killed run) as a complete, indexed file")
+    p.add_argument("log")
+    p.add_argument("--out", metavar="FIXED.mcap", help="the new file (default: LOG with .recovered.mcap)")
+    p.add_argument("--force", action="store_true", help="replace an existing output file")
+    p.set_defaults(func=cmd_recover)
 
     p = sub.add_parser("plot", help="plot signals of an MCAP log, e.g. wheel_rail.wheel[1].Fz")
     p.add_argument("log")
@@ -211,8 +246,26 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _terminate(signum, frame):
-    raise KeyboardInterrupt(f"signal {signum}")
+def _stop(signum, frame):
+    """SIGTERM/SIGHUP outside a run (no FMU call can be in progress): stop like Ctrl-C. During a run,
+    orchestrator.interrupts defers them to the next communication point instead."""
+    raise RunInterrupted(signum)
+
+
+def _detach_streams() -> None:
+    """Point stdout and stderr at /dev/null: the terminal is gone (SIGHUP), and a failing flush would
+    otherwise become a traceback or Python's exit code 120 at shutdown."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    os.dup2(devnull, 2)
+
+
+def _report(text: str) -> None:
+    """Print to stderr, detaching the streams if the terminal is gone."""
+    try:
+        print(text, file=sys.stderr, flush=True)
+    except OSError:
+        _detach_streams()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -224,16 +277,29 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
-    signal.signal(signal.SIGTERM, _terminate)
+    for signum in (signal.SIGTERM, signal.SIGHUP):
+        if signal.getsignal(signum) is not signal.SIG_IGN:  # nohup: stay ignored
+            signal.signal(signum, _stop)
     try:
         return args.func(args)
+    except BrokenPipeError:  # the reader of our output went away (e.g. `| head`)
+        _detach_streams()
+        return 128 + signal.SIGPIPE
+    except RunInterrupted as exc:
+        _report(f"railcosim {args.command}: interrupted ({exc})")
+        return exc.exit_code
     except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
+        _report(f"railcosim {args.command}: interrupted")
         return 130
     except (RailcosimError, FileNotFoundError, ValueError) as exc:
         code = next((c for cls, c in EXIT_CODES if isinstance(exc, cls)), 2)
-        print(f"railcosim {args.command}: error: {exc}", file=sys.stderr)
+        _report(f"railcosim {args.command}: error: {exc}")
         return code
+    finally:
+        try:
+            sys.stdout.flush()
+        except OSError:
+            _detach_streams()
 
 
 if __name__ == "__main__":

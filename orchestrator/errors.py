@@ -18,6 +18,10 @@ class ScenarioError(RailcosimError):
         return f"{n} problem{'s' if n != 1 else ''} in the scenario:\n" + super().__str__()
 
 
+class OutputError(RailcosimError):
+    """An output file (a log, a recovered log) that cannot be created or written: names the path and why."""
+
+
 class FmuError(RailcosimError):
     """An FMI call that returned an error status."""
 

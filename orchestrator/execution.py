@@ -2,12 +2,15 @@
 
 ``run_scenario`` is the glue between the pieces: slaves (orchestrator.slave), wiring
 (orchestrator.wiring), the coupling scheme (orchestrator.coupling) and observers. Every FMU
-instance is terminated and freed on every path (success, error, Ctrl-C, SIGTERM turned into
-KeyboardInterrupt by the CLI), and observers are closed after that, so the MCAP log is complete up
-to the failure.
+instance is terminated and freed on every path (success, error, SIGINT/SIGTERM/SIGHUP), and
+observers are closed after that, so the MCAP log is complete up to the failure. Signals never
+interrupt an FMU call: they are deferred to the next communication point (orchestrator.interrupts).
+With ``simulation.step_timeout`` a watchdog ends the process if one FMU call hangs
+(orchestrator.watchdog).
 """
 from __future__ import annotations
 
+import contextlib
 import datetime
 import platform
 import re
@@ -23,10 +26,12 @@ from orchestrator.slave import FmuSlave, demote_fmu_resource_paths
 demote_fmu_resource_paths()  # a process spawned from one that ran FMUs inherits their sys.path entries
 import contact_model  # noqa: E402,F401  railcosim FMUs ship copies of these packages: the installed ones
 import fmus  # noqa: E402,F401  must be imported first so that FMUs use them (their manifests check it)
+from orchestrator import fmu_archive, interrupts  # noqa: E402
 from orchestrator.coupling import make_scheme  # noqa: E402
 from orchestrator.errors import RailcosimError, ScenarioError  # noqa: E402
 from orchestrator.observers import InstanceInfo, Observer, PortInfo, RunInfo, RunSummary  # noqa: E402
 from orchestrator.scenario import Scenario  # noqa: E402
+from orchestrator.watchdog import CallWatchdog  # noqa: E402
 from orchestrator.wiring import Wiring, resolve_wiring  # noqa: E402
 
 MAX_INIT_PASSES = 10
@@ -57,7 +62,7 @@ def check_builtin_parameters(scenario: Scenario) -> None:
             with single_threaded_blas():
                 module.make_model(module.default_parameters() | entry.parameters)
         except (ValueError, KeyError, OSError) as exc:
-            problems.append(f"{scenario.file}: fmus.{name}.parameters: {exc}")
+            problems.append(f"{scenario.where(f'fmus.{name}.parameters')}: fmus.{name}.parameters: {exc}")
     if problems:
         raise ScenarioError(problems)
 
@@ -103,7 +108,7 @@ def _run_info(scenario: Scenario, slaves: dict[str, FmuSlave], wiring: Wiring, t
         instances[name] = InstanceInfo(
             name=name, path=str(s.path), guid=md.guid, sha256=s.sha256, model_name=md.modelName,
             generation_tool=md.generationTool or "", can_get_set_state=s.can_get_set_state,
-            model_description_xml=(Path(s._unzip_dir) / "modelDescription.xml").read_bytes(),
+            model_description_xml=s.archive.model_description_xml,
             inputs=[_port(s.variables[n]) for n in s.input_names],
             outputs=[_port(s.variables[n]) for n in s.output_names])
     return RunInfo(scenario_name=scenario.name, scenario_file=str(scenario.file or ""), scenario_text=scenario.text,
@@ -130,22 +135,39 @@ def _initialize(slaves: dict[str, FmuSlave], wiring: Wiring, Y: np.ndarray) -> N
 
 
 def run_scenario(scenario: Scenario, observers: list[Observer] = ()) -> RunSummary:
-    """Run a validated scenario; raises a RailcosimError subclass on any failure after telling the observers."""
+    """Run a validated scenario; raises a RailcosimError subclass on any failure after telling the observers,
+    and interrupts.RunInterrupted (a KeyboardInterrupt) when a stop signal arrived."""
+    with interrupts.deferred_signals():
+        return _run(scenario, observers)
+
+
+def _run(scenario: Scenario, observers: list[Observer]) -> RunSummary:
     wall0 = time.perf_counter()
     slaves: dict[str, FmuSlave] = {}
     started: list[Observer] = []
     t_ns = scenario.start_ns
+    failed = False
 
     def log(level: str, text: str) -> None:
         for o in started:
             o.on_log(t_ns, level, text)
 
+    def abandon(message: str) -> None:
+        """The watchdog's last act (its thread; the main thread is stuck in an FMU call)."""
+        log("fatal", message)
+        for o in started:
+            with contextlib.suppress(Exception):
+                o.close()
+        fmu_archive.remove_session()
+
     try:
         paths = resolve_fmu_paths(scenario)
         for name, entry in scenario.fmus.items():
             slaves[name] = FmuSlave(name, paths[name], entry.parameters)
+            interrupts.check()
         wiring = resolve_wiring(scenario, {n: s.model_description for n, s in slaves.items()})
         check_builtin_parameters(scenario)
+        interrupts.check()
         for name in wiring.order:
             slaves[name].select_ports(wiring.inputs[name], wiring.outputs[name])
         scheme = make_scheme({n: slaves[n] for n in wiring.order}, wiring, scenario.coupling)
@@ -159,6 +181,7 @@ def run_scenario(scenario: Scenario, observers: list[Observer] = ()) -> RunSumma
                     f"{scenario.coupling.algorithm}/{scenario.coupling.acceleration}")
         for name in wiring.order:
             slaves[name].instantiate(scenario.start_ns * 1e-9)
+            interrupts.check()
         _initialize(slaves, wiring, scheme.Y)
         for name in wiring.order:
             scheme.inputs[name] = scheme.Y[wiring.gather[name]]
@@ -168,24 +191,30 @@ def run_scenario(scenario: Scenario, observers: list[Observer] = ()) -> RunSumma
 
         for o in started:
             o.on_step(t_ns, values(), None)
+        interrupts.check()
         cut = wiring.backward_sources()
         peaks_lo, peaks_hi = scheme.Y[cut].copy(), scheme.Y[cut].copy()
         total_iter = max_iter = nonconverged = 0
         h = scenario.step_ns * 1e-9
-        for n in range(scenario.n_steps):
-            t_ns = scenario.start_ns + n * scenario.step_ns
-            report = scheme.step(t_ns * 1e-9, h)
-            t_ns = scenario.start_ns + (n + 1) * scenario.step_ns
-            total_iter += report.iterations
-            max_iter = max(max_iter, report.iterations)
-            if not report.converged:
-                nonconverged += 1
-                log("warning", f"coupling not converged at t={t_ns * 1e-9:.6f} s after {report.iterations} "
-                               f"iterations (residual/tolerance {report.residual_max_ratio:.3g}); step accepted")
-            np.minimum(peaks_lo, scheme.Y[cut], out=peaks_lo)
-            np.maximum(peaks_hi, scheme.Y[cut], out=peaks_hi)
-            for o in started:
-                o.on_step(t_ns, values(), report)
+        watchdog = contextlib.nullcontext() if not scenario.step_timeout_s else CallWatchdog(
+            scenario.step_timeout_s, lambda: FmuSlave.current_call, abandon,
+            lambda: f" in the step from t = {t_ns * 1e-9:.6f} s")
+        with watchdog:
+            for n in range(scenario.n_steps):
+                t_ns = scenario.start_ns + n * scenario.step_ns
+                report = scheme.step(t_ns * 1e-9, h)
+                t_ns = scenario.start_ns + (n + 1) * scenario.step_ns
+                total_iter += report.iterations
+                max_iter = max(max_iter, report.iterations)
+                if not report.converged:
+                    nonconverged += 1
+                    log("warning", f"coupling not converged at t={t_ns * 1e-9:.6f} s after {report.iterations} "
+                                   f"iterations (residual/tolerance {report.residual_max_ratio:.3g}); step accepted")
+                np.minimum(peaks_lo, scheme.Y[cut], out=peaks_lo)
+                np.maximum(peaks_hi, scheme.Y[cut], out=peaks_hi)
+                for o in started:
+                    o.on_step(t_ns, values(), report)
+                interrupts.check()  # a communication point: no FMU call in progress
         names = [wiring.output_label(i) for i in cut]
         summary = RunSummary(
             wall_seconds=time.perf_counter() - wall0, steps=scenario.n_steps, total_iterations=total_iter,
@@ -198,17 +227,26 @@ def run_scenario(scenario: Scenario, observers: list[Observer] = ()) -> RunSumma
         for o in started:
             o.on_end(summary)
         return summary
-    except KeyboardInterrupt:
-        log("error", f"interrupted at t={t_ns * 1e-9:.6f} s")
+    except KeyboardInterrupt as exc:
+        failed = True
+        log("error", f"interrupted at t={t_ns * 1e-9:.6f} s{f' ({exc})' if str(exc) else ''}")
         raise
     except RailcosimError as exc:
+        failed = True
         log("error", f"failed at t={t_ns * 1e-9:.6f} s: {exc}")
         raise
     except Exception as exc:
+        failed = True
         log("fatal", f"internal error at t={t_ns * 1e-9:.6f} s: {type(exc).__name__}: {exc}")
         raise
     finally:
         for s in slaves.values():
             s.close()
+        close_errors = []
         for o in started:
-            o.close()
+            try:
+                o.close()
+            except RailcosimError as exc:  # e.g. the log cannot be finished: every observer is still closed
+                close_errors.append(exc)
+        if close_errors and not failed:
+            raise close_errors[0]

@@ -7,17 +7,29 @@ in the JSON schema), ``/cosim/coupling`` (per accepted step), ``/cosim/coupling/
 iteration), ``/cosim/log`` (foxglove.Log). Metadata ``run`` and ``fmu/<instance>``; attachments:
 the scenario file and each modelDescription.xml. Chunks are flushed every few hundred steps so a
 killed run leaves a readable file up to the last flush; close() finishes the file.
+
+Files: ``open_exclusive`` creates the file with O_EXCL and holds an flock on it while it is
+written, so a second run writing the same path gets a clear error instead of mixing two runs in
+one file, and an existing file is replaced only with ``overwrite`` (``--force``,
+``log.overwrite = true``) and never while another run holds it. A write failure (disk full) is
+noticed at the failing write and stops the run at the next step with OutputError naming the path.
 """
 from __future__ import annotations
 
+import errno
+import fcntl
+import io
 import json
 import math
+import os
 import re
+import stat
 import time
 from pathlib import Path
 
 import numpy as np
 
+from orchestrator.errors import OutputError
 from orchestrator.observers import Observer, PortInfo, RunInfo, RunSummary
 
 LEVELS = ("debug", "info", "warning", "error", "fatal")
@@ -41,15 +53,149 @@ def _json(keys: list[str], values: np.ndarray) -> bytes:
     return json.dumps({k: (v if math.isfinite(v) else None) for k, v in zip(keys, values.tolist())}).encode()
 
 
-class McapObserver(Observer):
-    """Writes every step, iteration, log line, the metadata and attachments to one MCAP file."""
+OVERWRITE_HINT = "pass --force (or set log.overwrite = true) to replace it"
 
-    def __init__(self, path: Path, flush_every_steps: int = 500, iterations: bool = True):
+
+def log_target_problems(path: Path, overwrite: bool) -> list[str]:
+    """What would stop ``open_exclusive(path, overwrite)``, found without creating anything."""
+    path = Path(path)
+    if path.is_dir():
+        return [f"{path} is a folder; give a folder without the .mcap suffix or a .mcap file name"]
+    if path.exists() or path.is_symlink():
+        if not path.is_file():
+            return [f"{path} exists and is not a regular file"]
+        if not overwrite:
+            return [f"{path} exists; {OVERWRITE_HINT}"]
+        if _locked_by_another(path):
+            return [f"{path} is being written by another railcosim run"]
+        return []
+    folder = path.parent
+    while not folder.exists():
+        folder = folder.parent
+    if not folder.is_dir():
+        return [f"{folder} is a file, so the folder {path.parent} cannot be made"]
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return [f"the folder {folder} is not writable"]
+    return []
+
+
+def _locked_by_another(path: Path) -> bool:
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        return False
+    except BlockingIOError:
+        return True
+    except OSError:
+        return False  # no locking on this file system
+    finally:
+        os.close(fd)
+
+
+class _Sink(io.RawIOBase):
+    """The log file as the writer sees it: remembers the first write failure (e.g. ENOSPC)."""
+
+    def __init__(self, fh, path: Path):
+        self._fh, self.path = fh, path
+        self.error: OSError | None = None
+
+    def writable(self):
+        return True
+
+    def seekable(self):
+        return True
+
+    def write(self, b):
+        try:
+            return self._fh.write(b)
+        except OSError as exc:
+            self.error = self.error or exc
+            raise
+
+    def seek(self, offset, whence=0):
+        return self._fh.seek(offset, whence)
+
+    def tell(self):
+        return self._fh.tell()
+
+    def flush(self):
+        try:
+            self._fh.flush()
+        except OSError as exc:
+            self.error = self.error or exc
+            raise
+
+    def close(self):
+        try:
+            super().close()  # flushes through self.flush()
+        except OSError:
+            pass  # already recorded in self.error
+        finally:
+            self._fh.close()
+
+
+def open_exclusive(path: Path, overwrite: bool = False):
+    """Create ``path`` for writing, exclusively: raises OutputError (naming the path) if it exists and
+    ``overwrite`` is false, if another run holds it, or if it cannot be created. The returned unbuffered
+    binary file holds an flock on the file until it is closed."""
+    path = Path(path)
+    problems = log_target_problems(path, overwrite)
+    if problems:
+        raise OutputError(problems[0])
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if overwrite and path.is_file():
+            path.unlink()
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+    except FileExistsError:
+        raise OutputError(f"{path} was just created by another process; {OVERWRITE_HINT}") from None
+    except OSError as exc:
+        raise OutputError(f"cannot create {path}: {exc.strerror or exc}") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        raise OutputError(f"{path} is being written by another railcosim run") from None
+    except OSError as exc:
+        if exc.errno not in (errno.ENOLCK, errno.EOPNOTSUPP, errno.EINVAL):
+            os.close(fd)
+            raise OutputError(f"cannot lock {path}: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise OutputError(f"{path} is not a regular file")
+    return os.fdopen(fd, "wb", buffering=0)
+
+
+class McapObserver(Observer):
+    """Writes every step, iteration, log line, the metadata and attachments to one MCAP file.
+
+    ``open()`` creates the file (exclusively, see ``open_exclusive``); the CLI calls it before the FMUs
+    load, so a bad log path fails at once; ``on_start`` opens it if nobody did. If the run ends before
+    ``on_start``, ``close()`` removes the still empty file again.
+    """
+
+    def __init__(self, path: Path, flush_every_steps: int = 500, iterations: bool = True, overwrite: bool = False):
         self.path = Path(path)
         self.flush_every_steps = flush_every_steps
         self.log_iterations = iterations
+        self.overwrite = overwrite
         self._writer = None
+        self._sink: _Sink | None = None
         self._steps = 0
+        self.started = False  # the file holds an MCAP stream (possibly unfinished)
+
+    def open(self) -> None:
+        """Create the log file now (OutputError naming the path if that is impossible)."""
+        if self._sink is None:
+            self._sink = _Sink(open_exclusive(self.path, self.overwrite), self.path)
+
+    def _write_failed(self) -> OutputError:
+        exc = self._sink.error
+        return OutputError(f"writing the log {self.path} failed: {exc.strerror or exc}; the run stops here. "
+                           f"The file is readable up to its last complete chunk (railcosim recover {self.path})")
 
     @property
     def context(self):
@@ -61,9 +207,10 @@ class McapObserver(Observer):
         import foxglove
         from foxglove.channels import LogChannel
 
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.open()
         self._ctx = foxglove.Context()
-        self._writer = foxglove.open_mcap(str(self.path), allow_overwrite=True, context=self._ctx)
+        self._writer = foxglove.open_mcap(self._sink, context=self._ctx)
+        self.started = True
         self.t0 = info.t0_ns
         self._channels = {}
         self._keys = {}
@@ -120,8 +267,14 @@ class McapObserver(Observer):
                 "residual_norm": report.residual_norm, "residual_ratio": report.residual_max_ratio,
                 "relaxation": report.relaxation}).encode(), log_time=lt)
         self._steps += 1
-        if self._steps % self.flush_every_steps == 0:
-            self._writer.flush()
+        if self._steps % self.flush_every_steps == 0 and self._sink.error is None:
+            try:
+                self._writer.flush()
+            except RuntimeError:  # the writer's report of the failed write recorded by the sink
+                if self._sink.error is None:
+                    raise
+        if self._sink.error is not None:
+            raise self._write_failed()
 
     def on_iteration(self, t_ns, k, norm, ratio):
         if self.log_iterations:
@@ -131,7 +284,7 @@ class McapObserver(Observer):
     def on_log(self, t_ns, level, text):
         from foxglove.messages import Log, LogLevel, Timestamp
 
-        if self._writer is None:
+        if self._writer is None or self._sink.error is not None:
             return
         lt = self.t0 + t_ns
         lvl = {"debug": LogLevel.Debug, "info": LogLevel.Info, "warning": LogLevel.Warning,
@@ -143,6 +296,22 @@ class McapObserver(Observer):
         summary.log_path = str(self.path)
 
     def close(self) -> None:
+        """Finish the file (summary, footer) and release it; raises OutputError if that write fails."""
         writer, self._writer = self._writer, None
-        if writer is not None:
-            writer.close()
+        sink, self._sink = self._sink, None
+        if sink is None:
+            return
+        failed_before = sink.error is not None
+        try:
+            if writer is not None:
+                writer.close()
+        except RuntimeError:
+            if sink.error is None:
+                raise
+        finally:
+            sink.close()
+            if not self.started:
+                self.path.unlink(missing_ok=True)  # reserved by open(), never written: leave nothing behind
+        if sink.error is not None and not failed_before:
+            raise OutputError(f"finishing the log {self.path} failed: {sink.error.strerror or sink.error}; "
+                              f"it is readable up to its last complete chunk (railcosim recover {self.path})")

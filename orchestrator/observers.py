@@ -138,11 +138,17 @@ class ProgressObserver(Observer):
         self._iters += report.iterations
         self._count += 1
         if self._count % self.refresh_every_steps == 0:
-            self._bar.update(self.refresh_every_steps)
-            self._bar.set_postfix_str(f"t={t_ns * 1e-9:.4f} s, {self._iters / self._count:.2f} it/step")
+            try:
+                self._bar.update(self.refresh_every_steps)
+                self._bar.set_postfix_str(f"t={t_ns * 1e-9:.4f} s, {self._iters / self._count:.2f} it/step")
+            except OSError:  # the terminal went away (SIGHUP): a progress bar never stops a run
+                self._bar = None
 
     def close(self):
-        if self._bar is not None:
-            self._bar.update(self._count % self.refresh_every_steps)
-            self._bar.close()
-            self._bar = None
+        bar, self._bar = self._bar, None
+        if bar is not None:
+            try:
+                bar.update(self._count % self.refresh_every_steps)
+                bar.close()
+            except OSError:
+                pass
