@@ -137,7 +137,7 @@ def cmd_sweep(args) -> int:
     sweep = load_sweep(args.sweep_file, out=args.out)
     print(f"sweep {sweep.file}: {len(sweep.cases)} cases -> {sweep.out}")
     df, csv, parquet = run_sweep(sweep, scheduler=args.scheduler, workers=args.workers, progress=not args.no_progress,
-                                 log_extras=scene_observers)
+                                 log_extras=scene_observers, force=args.force)
     failed = df[df.status != "ok"]
     peaks = [c for c in df.columns if c.endswith(("_min", "_max", "_range"))][:3]
     cols = [c for c in ("case", "status", *peaks, "iterations_mean", "wall_s") if c in df.columns]
@@ -239,6 +239,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help="output folder (default: the file's 'out' or sweep_<name>)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address of an existing cluster")
     p.add_argument("--workers", type=int, help="local Dask workers (default: one per core)")
+    p.add_argument("--force", action="store_true", help="replace case logs left by an earlier run in the same folder")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
 

@@ -8,6 +8,7 @@ indexed MCAP file (chunked, with CRCs, summary and footer) that any MCAP reader 
 """
 from __future__ import annotations
 
+import io
 from collections import Counter
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -59,6 +60,15 @@ def _open(path: Path):
     return fh
 
 
+def _why(exc: Exception) -> str:
+    kind = type(exc).__name__
+    if kind == "EndOfFile":
+        return "the file ends inside a record (cut off while it was being written)"
+    if kind == "RecordLengthLimitExceeded":
+        return "a chunk whose length was never written (the chunk in progress when the run stopped)"
+    return f"{kind}: {exc}" if str(exc) else kind
+
+
 def iter_records(path: Path, scan: LogScan | None = None) -> Iterator:
     """Every readable record of the log in file order (chunks opened, CRCs checked); ``scan``, if
     given, is filled in as reading goes."""
@@ -80,9 +90,7 @@ def iter_records(path: Path, scan: LogScan | None = None) -> Iterator:
                 return
             except Exception as exc:  # noqa: BLE001  truncated chunk, bad CRC, garbage: the end of what is readable
                 if scan is not None:
-                    scan.stopped_by = f"{type(exc).__name__}: {exc}".rstrip(": ") or type(exc).__name__
-                    if type(exc).__name__ == "EndOfFile":
-                        scan.stopped_by = "the file ends inside a record (cut off while being written)"
+                    scan.stopped_by = _why(exc)
                 return
             if scan is not None:
                 scan.readable_bytes = fh.tell()
@@ -135,7 +143,7 @@ def recover(path: Path, out: Path, overwrite: bool = False) -> LogScan:
     first = next(records, None)
     if not isinstance(first, Header):
         raise ScenarioError([f"{path}: no readable MCAP header: {scan.stopped_by or 'nothing after the magic'}"])
-    fh = open_exclusive(out, overwrite)
+    fh = io.BufferedWriter(open_exclusive(out, overwrite))  # the mcap writer ignores short writes of a raw file
     try:
         writer = Writer(fh, compression=CompressionType.ZSTD, enable_crcs=True, use_chunking=True)
         writer.start(profile=first.profile, library=f"railcosim recover ({first.library})")

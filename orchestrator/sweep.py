@@ -65,6 +65,7 @@ class Case:
     track: str | None = None
     stop_time: float | None = None
     labels: dict[str, Any] = field(default_factory=dict)
+    origin: str | None = None  # how messages about this case's overrides name them: the sweep file and case
 
 
 @dataclass
@@ -197,6 +198,7 @@ def load_sweep(path: str | Path, out: str | Path | None = None) -> Sweep:
     for c in cases:  # make names unique
         if names.count(c.name) > 1:
             c.name = f"{c.name}_{cases.index(c)}"
+        c.origin = f"{file} (case {c.name})"
     if problems:
         raise ScenarioError(problems)
     out_dir = Path(out) if out is not None else (base / data["out"] if "out" in data else base / f"sweep_{file.stem}")
@@ -243,12 +245,14 @@ def run_case(case: Case, out_dir: str | Path | None, log_extras: LogExtras | Non
     log_path = None
     t0 = time.perf_counter()
     try:
-        scenario = load_scenario(case.scenario, overrides=case.overrides, track=case.track, stop_time=case.stop_time)
+        scenario = load_scenario(case.scenario, overrides=case.overrides, track=case.track, stop_time=case.stop_time,
+                                 origin=case.origin)
         memory = MemoryObserver()
         observers = [memory]
         if out_dir is not None and scenario.log.enabled:
             log_path = Path(out_dir) / f"{case.name}.mcap"
-            mcap = McapObserver(log_path, scenario.log.flush_every_steps, scenario.log.iterations)
+            mcap = McapObserver(log_path, scenario.log.flush_every_steps, scenario.log.iterations,
+                                overwrite=scenario.log.overwrite)
             observers.insert(0, mcap)
             if log_extras is not None:
                 observers[1:1] = log_extras(mcap, scenario)
@@ -371,9 +375,18 @@ def write_table(df, out_dir: str | Path) -> tuple[Path, Path]:
 
 
 def run_sweep(sweep: Sweep, scheduler: str | None = None, workers: int | None = None, progress: bool = True,
-              log_extras: LogExtras | None = None):
+              log_extras: LogExtras | None = None, force: bool = False):
     """Run a loaded sweep; returns (DataFrame, csv path, parquet path). ``log_extras`` as in run_case, used
-    when the sweep file asks for the scene."""
+    when the sweep file asks for the scene. Case logs that exist already are an error (before any case
+    runs) unless ``force``, which replaces them."""
+    existing = [c.name for c in sweep.cases if (sweep.out / "cases" / f"{c.name}.mcap").exists()]
+    if existing and not force:
+        raise ScenarioError([f"{sweep.file}: {len(existing)} case logs exist already in {sweep.out / 'cases'} "
+                             f"({', '.join(existing[:3])}{', ...' if len(existing) > 3 else ''}); pass --force to "
+                             "replace them, or --out for another folder"])
+    if force:
+        for c in sweep.cases:
+            c.overrides.append("log.overwrite=true")
     results = run_cases(sweep.cases, sweep.out / "cases", scheduler=scheduler, workers=workers,
                         log_extras=log_extras if sweep.scene else None, progress=progress)
     df = summary_table(results)
