@@ -94,6 +94,19 @@ def _slave_module_problems(zf: zipfile.ZipFile, names: set[str]) -> list[str]:
     return []
 
 
+def _fmi_version(path: Path, xml: bytes) -> str | None:
+    """The fmiVersion attribute of the description's root (no entities, no network); ScenarioError if
+    the XML does not parse."""
+    from lxml import etree
+
+    parser = etree.XMLParser(resolve_entities=False, no_network=True, huge_tree=False)
+    try:
+        root = etree.fromstring(xml, parser)
+    except etree.XMLSyntaxError as exc:
+        raise ScenarioError([f"{path}: modelDescription.xml is malformed: {exc}"]) from None
+    return root.get("fmiVersion")
+
+
 def check_fmu(path: str | Path) -> FmuArchive:
     """Check an FMU archive without running or unpacking it; raises ScenarioError listing every problem."""
     import fmpy
@@ -142,13 +155,15 @@ def check_fmu(path: str | Path) -> FmuArchive:
             raise ScenarioError([f"{path}: no modelDescription.xml at the top of the archive"])
         xml = zf.read("modelDescription.xml")
         problems += _slave_module_problems(zf, names)
+    version = _fmi_version(path, xml)
+    if version != "2.0":
+        raise ScenarioError([f"{path}: modelDescription.xml declares fmiVersion {version!r}; railcosim imports "
+                             "FMI 2.0 FMUs", *[f"{path}: {p}" for p in problems]])
     try:
         md = read_model_description(str(path), validate=False)
-    except Exception as exc:  # noqa: BLE001  lxml syntax errors, fmpy's own checks: a malformed description
+    except Exception as exc:  # noqa: BLE001  fmpy's own checks: a malformed description
         raise ScenarioError([f"{path}: modelDescription.xml is malformed: {type(exc).__name__}: {exc}"]) from None
-    if md.fmiVersion != "2.0":
-        problems.append(f"modelDescription.xml declares fmiVersion {md.fmiVersion!r}; railcosim imports FMI 2.0 FMUs")
-    elif md.coSimulation is None:
+    if md.coSimulation is None:
         problems.append("the FMU has no co-simulation interface (model exchange only); railcosim runs FMI 2.0 "
                         "co-simulation FMUs")
     else:

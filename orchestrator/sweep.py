@@ -381,9 +381,9 @@ def run_sweep(sweep: Sweep, scheduler: str | None = None, workers: int | None = 
     runs) unless ``force``, which replaces them."""
     existing = [c.name for c in sweep.cases if (sweep.out / "cases" / f"{c.name}.mcap").exists()]
     if existing and not force:
+        listed = ", ".join(existing[:3]) + (", ..." if len(existing) > 3 else "")
         raise ScenarioError([f"{sweep.file}: {len(existing)} case logs exist already in {sweep.out / 'cases'} "
-                             f"({', '.join(existing[:3])}{', ...' if len(existing) > 3 else ''}); pass --force to "
-                             "replace them, or --out for another folder"])
+                             f"({listed}); pass --force to replace them, or --out for another folder"])
     if force:
         for c in sweep.cases:
             c.overrides.append("log.overwrite=true")

@@ -28,3 +28,68 @@ def short_scenario():
         return load_scenario(stop_time=stop_time, overrides=["log.enabled=false", *overrides], **kwargs)
 
     return make
+
+
+@pytest.fixture(scope="session")
+def build_test_fmu(tmp_path_factory):
+    """build(script) -> path of the FMU built with pythonfmu from tests/orchestrator/data/<script> (once per session)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    data = Path(__file__).parent / "orchestrator" / "data"
+    built = {}
+
+    def build(script: str) -> Path:
+        if script not in built:
+            out = tmp_path_factory.mktemp(Path(script).stem)
+            code = ("import sys; from pythonfmu.builder import FmuBuilder; "
+                    "FmuBuilder.build_FMU(sys.argv[1], dest=sys.argv[2], canGetAndSetFMUstate=True)")
+            subprocess.run([sys.executable, "-c", code, str(data / script), str(out)], check=True, capture_output=True)
+            (fmu,) = out.glob("*.fmu")
+            built[script] = fmu
+        return built[script]
+
+    return build
+
+
+@pytest.fixture(scope="session")
+def independent_mcap_reader():
+    """read(path) -> summary dict of an MCAP file read by a reader that is not railcosim's.
+
+    The official TypeScript reader (@mcap/core, tests/js, installed by .ci/run with npm ci), with every CRC
+    checked; where node or tests/js/node_modules is missing, the Python mcap package's indexed reader with
+    CRC checks, with a warning saying so. Raises AssertionError if the reader refuses the file."""
+    import json
+    import shutil
+    import subprocess
+    import warnings
+    from collections import Counter
+    from pathlib import Path
+
+    js = Path(__file__).parent / "js"
+    node = shutil.which("node")
+    have_js = node is not None and (js / "node_modules" / "@mcap" / "core").is_dir()
+    if not have_js:
+        warnings.warn("node or tests/js/node_modules (npm ci) missing: MCAP files are checked with the Python mcap "
+                      "reader instead of the independent TypeScript one", stacklevel=1)
+
+    def read(path) -> dict:
+        if have_js:
+            proc = subprocess.run([node, str(js / "check_mcap.mjs"), str(path)], capture_output=True, text=True,
+                                  cwd=js, timeout=120)
+            assert proc.returncode == 0, proc.stderr
+            result = json.loads(proc.stdout)["indexed"]
+            result["reader"] = "@mcap/core"
+            return result
+        from mcap.reader import make_reader
+
+        with open(path, "rb") as fh:
+            reader = make_reader(fh, validate_crcs=True)
+            summary = reader.get_summary()
+            assert summary is not None, f"{path}: no summary section"
+            topics = Counter(c.topic for _, c, _ in reader.iter_messages())
+            return {"reader": "mcap (Python)", "messages": sum(topics.values()), "topics": dict(topics),
+                    "statisticsMessageCount": summary.statistics.message_count if summary.statistics else None}
+
+    return read
