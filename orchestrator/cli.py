@@ -278,8 +278,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
-    for signum in (signal.SIGTERM, signal.SIGHUP):
-        if signal.getsignal(signum) is not signal.SIG_IGN:  # nohup: stay ignored
+    previous = {signum: signal.getsignal(signum) for signum in (signal.SIGTERM, signal.SIGHUP)}
+    for signum, handler in previous.items():
+        if handler is not signal.SIG_IGN:  # nohup: stay ignored
             signal.signal(signum, _stop)
     try:
         return args.func(args)
@@ -297,6 +298,8 @@ def main(argv: list[str] | None = None) -> int:
         _report(f"railcosim {args.command}: error: {exc}")
         return code
     finally:
+        for signum, handler in previous.items():  # main() may be called in-process (tests, scripts)
+            signal.signal(signum, handler if handler is not None else signal.SIG_DFL)
         try:
             sys.stdout.flush()
         except OSError:

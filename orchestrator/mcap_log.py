@@ -73,7 +73,7 @@ def log_target_problems(path: Path, overwrite: bool) -> list[str]:
     while not folder.exists():
         folder = folder.parent
     if not folder.is_dir():
-        return [f"{folder} is a file, so the folder {path.parent} cannot be made"]
+        return [f"{folder} is not a folder, so {path} cannot be created there"]
     if not os.access(folder, os.W_OK | os.X_OK):
         return [f"the folder {folder} is not writable"]
     return []

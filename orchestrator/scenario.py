@@ -85,10 +85,11 @@ class Origins:
     overrides: dict[str, tuple[str, Path]] = field(default_factory=dict)  # dotted key -> (label, base folder)
 
     def _find(self, key: str) -> tuple[str, Path] | None:
-        for k, origin in self.overrides.items():
-            if key == k or key.startswith(k + ".") or k.startswith(key + "."):
-                return origin
-        return None
+        """The override of this key, of a table holding it (the longest such key), or of a key inside it."""
+        above = [k for k in self.overrides if key == k or key.startswith(k + ".")]
+        if above:
+            return self.overrides[max(above, key=len)]
+        return next((o for k, o in self.overrides.items() if k.startswith(key + ".")), None)
 
     def label(self, key: str) -> str:
         found = self._find(key)
@@ -199,6 +200,12 @@ def load_scenario(path: str | Path | None = None, overrides: list[str] = (), tra
         text, data = _read_toml(file)
         origins = Origins(file)
         cwd = Path.cwd()
+        if track is not None:  # first, so that --set can give the new track's parameters
+            fmus = _section(data, "fmus", file)
+            if "track" not in fmus:
+                raise ScenarioError([f"{file}: --track given but the scenario has no [fmus.track] instance to replace"])
+            fmus["track"] = {"fmu": track}  # a different track model: its own defaults, not the old parameters
+            origins.overrides["fmus.track"] = (origin or f"--track {track}", cwd)
         for assignment in overrides:
             key = apply_override(data, assignment, origin or "--set")
             origins.overrides[key] = (origin or f"--set {assignment}", cwd)
@@ -208,12 +215,6 @@ def load_scenario(path: str | Path | None = None, overrides: list[str] = (), tra
         if out is not None:
             _section(data, "log", file)["path"] = str(out)
             origins.overrides["log.path"] = (origin or "--out", cwd)
-        if track is not None:
-            fmus = _section(data, "fmus", file)
-            if "track" not in fmus:
-                raise ScenarioError([f"{file}: --track given but the scenario has no [fmus.track] instance to replace"])
-            fmus["track"] = {"fmu": track}  # a different track model: its own defaults, not the old parameters
-            origins.overrides["fmus.track"] = (origin or f"--track {track}", cwd)
     except ScenarioError as exc:
         if problems is None:
             raise

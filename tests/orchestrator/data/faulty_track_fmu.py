@@ -1,7 +1,8 @@
 """Test FMU for fault injection: a static-spring track (interface contract ports) that misbehaves at a chosen step.
 
 rail[i].z = wheel[i].Fz / stiffness. At doStep number ``fault_at_step`` (1-based) it does what
-``fault`` says: 0 nothing, 1 return NaN outputs from then on, 2 hang (sleep for ``hang_s``), 3 end
+``fault`` says: 0 nothing, 1 return NaN outputs from then on, 2 hang (sleep for ``hang_s``, after
+creating the file named by $RAILCOSIM_TEST_HANG_MARKER if set), 3 end
 the whole process with exit code 3 (os._exit, as a crashing native FMU would). It never raises
 into pythonfmu (see fmus/fmu_runtime.py).
 """
@@ -51,6 +52,9 @@ class FaultyTrack(Fmi2Slave):
             if self.fault == NAN:
                 self.broken = True
             elif self.fault == HANG:
+                marker = os.environ.get("RAILCOSIM_TEST_HANG_MARKER")
+                if marker:  # lets a test send signals while this call is in progress
+                    open(marker, "w").close()
                 time.sleep(self.hang_s)
             elif self.fault == EXIT:
                 os._exit(3)
