@@ -61,7 +61,7 @@ def check_builtin_parameters(scenario: Scenario) -> None:
         try:
             with single_threaded_blas():
                 module.make_model(module.default_parameters() | entry.parameters)
-        except (ValueError, KeyError, OSError) as exc:
+        except (ValueError, KeyError, OSError, TypeError, ArithmeticError) as exc:  # a value the model cannot use
             problems.append(f"{scenario.where(f'fmus.{name}.parameters')}: fmus.{name}.parameters: {exc}")
     if problems:
         raise ScenarioError(problems)
