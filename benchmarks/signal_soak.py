@@ -2,8 +2,9 @@
 
 Each trial starts `railcosim run --stop-time 1.0` in a fresh process, waits until its log file exists,
 waits a random 0-3 s more (start-up, initialisation or stepping), sends the signal and, in a third of the
-trials, a second random signal 0.05-0.5 s later. Expected every time: exit code 128 + the first signal,
-no crash (a negative return code is death by SIGSEGV/SIGABRT) and a complete, readable log. Prints one
+trials, a second random signal 0.05-0.5 s later. Expected every time: exit code 128 + the signal, no
+crash (a negative return code is death by a signal's default action, e.g. SIGSEGV) and a complete,
+readable log (or none, if the signal came before the run began writing it). Prints one
 row per signal with the counts. tests/orchestrator/test_signals.py is the short version in the suite.
 
     python benchmarks/signal_soak.py [--per-signal 50] [--seed 1]
@@ -23,12 +24,20 @@ from pathlib import Path
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
+def default_dispositions() -> None:
+    """In the child: the default action for the stop signals, as a terminal gives it (a script started in
+    the background, or under nohup, passes SIGINT/SIGHUP on as ignored, and railcosim keeps them ignored)."""
+    for s in SIGNALS:
+        signal.signal(s, signal.SIG_DFL)
+
+
 def trial(folder: Path, k: int, first: int, second: int | None, delay: float, gap: float) -> dict:
     from orchestrator.log_recovery import scan_log
 
     log = folder / f"trial{k}.mcap"
     proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "--no-progress", "--stop-time", "1.0",
-                             "--out", str(log)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                             "--out", str(log)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=default_dispositions)
     deadline = time.time() + 120
     while time.time() < deadline and not log.exists() and proc.poll() is None:
         time.sleep(0.01)
@@ -66,12 +75,13 @@ def main() -> int:
             c = rows[first]
             c["trials"] += 1
             c["second signal"] += second is not None
-            c["exit 128+n"] += r["code"] == 128 + first
-            c["other exit"] += r["code"] >= 0 and r["code"] != 128 + first
+            expected = {128 + first} | ({128 + second} if second else set())
+            c["exit 128+n"] += r["code"] in expected
+            c["other exit"] += r["code"] >= 0 and r["code"] not in expected
             c["crash (<0)"] += r["code"] < 0
             c["traceback"] += r["traceback"]
             c[f"log {r['log']}"] += 1
-            if r["code"] != 128 + first or r["log"] not in ("complete",):
+            if r["code"] not in expected or r["log"] not in ("complete", "none"):
                 print(f"  trial {k}: {first.name} then {second.name if second else '-'}: exit {r['code']}, "
                       f"log {r['log']}", flush=True)
     cols = ["trials", "second signal", "exit 128+n", "other exit", "crash (<0)", "traceback", "log complete",
@@ -83,6 +93,8 @@ def main() -> int:
         print(f"| {s.name} | " + " | ".join(str(c[col]) for col in cols) + " |")
     bad = sum(c["other exit"] + c["crash (<0)"] + c["traceback"] + c["log unfinished"] + c["log unreadable"]
               for c in rows.values())
+    print("exit 128+n: 128 + the number of the first signal (or of the second, if it came while the first was "
+          "being reported); log none: the signal came before the run wrote its log (nothing to lose)")
     return 1 if bad else 0
 
 

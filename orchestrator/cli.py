@@ -269,7 +269,17 @@ def _report(text: str) -> None:
         _detach_streams()
 
 
+def _exit_now(code: int):
+    def handler(signum, frame):
+        os._exit(code)  # the command has finished: its log is closed and its FMUs are freed
+    return handler
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run a command; returns its exit code. Called without ``argv`` it is the program: from the moment the
+    command returns, a further stop signal ends the process at once with that code (instead of killing it
+    mid-shutdown by the default action). Called with ``argv`` (tests, scripts) it restores the previous
+    signal handlers."""
     # the models use small dense matrices: BLAS threads only add contention (set before numpy loads)
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -282,24 +292,34 @@ def main(argv: list[str] | None = None) -> int:
     for signum, handler in previous.items():
         if handler is not signal.SIG_IGN:  # nohup: stay ignored
             signal.signal(signum, _stop)
+    code = 1
     try:
-        return args.func(args)
+        code = args.func(args)
+        return code
     except BrokenPipeError:  # the reader of our output went away (e.g. `| head`)
         _detach_streams()
-        return 128 + signal.SIGPIPE
+        code = 128 + signal.SIGPIPE
+        return code
     except RunInterrupted as exc:
+        code = exc.exit_code
         _report(f"railcosim {args.command}: interrupted ({exc})")
-        return exc.exit_code
+        return code
     except KeyboardInterrupt:
+        code = 130
         _report(f"railcosim {args.command}: interrupted")
-        return 130
+        return code
     except (RailcosimError, FileNotFoundError, ValueError) as exc:
         code = next((c for cls, c in EXIT_CODES if isinstance(exc, cls)), 2)
         _report(f"railcosim {args.command}: error: {exc}")
         return code
     finally:
-        for signum, handler in previous.items():  # main() may be called in-process (tests, scripts)
-            signal.signal(signum, handler if handler is not None else signal.SIG_DFL)
+        if argv is None:
+            for signum in (signal.SIGINT, *previous):
+                if signal.getsignal(signum) is not signal.SIG_IGN:
+                    signal.signal(signum, _exit_now(code))
+        else:
+            for signum, handler in previous.items():
+                signal.signal(signum, handler if handler is not None else signal.SIG_DFL)
         try:
             sys.stdout.flush()
         except OSError:

@@ -40,9 +40,17 @@ def test_a_request_after_the_last_check_is_raised_on_leaving():
     assert info.value.exit_code == 129
 
 
+def default_dispositions():
+    """The child gets the default action for the stop signals, as from a terminal (a background job would pass
+    SIGINT on as ignored, and railcosim keeps an ignored signal ignored)."""
+    for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(s, signal.SIG_DFL)
+
+
 def run_and_signal(tmp_path, signum, name, extra_delay):
     log = tmp_path / f"{name}.mcap"
-    proc = subprocess.Popen(RUN + ["--out", str(log)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(RUN + ["--out", str(log)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=default_dispositions)
     deadline = time.time() + 120
     while time.time() < deadline and not log.exists():
         time.sleep(0.02)
@@ -70,7 +78,8 @@ def test_a_second_ctrl_c_inside_an_fmu_call_waits_for_it(tmp_path, build_test_fm
     proc = subprocess.Popen(RUN + ["--out", str(log), "--track", str(build_test_fmu("faulty_track_fmu.py")),
                                    "--set", "fmus.track.parameters.fault=2", "--set", "fmus.track.parameters.fault_at_step=3",
                                    "--set", "fmus.track.parameters.hang_s=2.0"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env,
+                            preexec_fn=default_dispositions)
     deadline = time.time() + 120
     while time.time() < deadline and not marker.exists():
         time.sleep(0.01)
