@@ -1,21 +1,37 @@
-"""Build pipeline: package every railcosim FMU with pythonfmu into fmus/build/.
+"""Build pipeline: package every railcosim FMU into fmus/build/<name>.fmu, byte-reproducibly.
 
-Each FMU ships its adapter script (a module name unique across FMUs) plus the railcosim source
-files the adapter imports, found by following its imports within the ``fmus`` and
-``contact_model`` packages, and a manifest.json of their sha256 digests. An FMU is stale when
-the digest of those sources (and of pythonfmu's version) differs from the one recorded at its
-last build.
+An FMU holds, besides pythonfmu's runtime (its Python files and prebuilt binary, renamed to the model
+identifier):
+
+* its adapter script as the slave module and the railcosim sources it imports (found by following its
+  imports within ``fmus`` and ``contact_model``), both under a private package name
+  ``railcosim_<name>_<digest>`` with their imports rewritten to it, so that the copy never shadows the
+  installed packages nor collides with another FMU's copy (or another version of the same FMU) in the
+  one interpreter pythonfmu runs them in;
+* ``resources/railcosim_manifest.json``: the sha256 of every shipped source;
+* ``modelDescription.xml`` written by fmus/model_description.py from the adapter's declarations, with a
+  GUID that is a digest of the shipped files and that document;
+* ``documentation/index.html``: what a host needs to run it.
+
+The archive's entries are sorted, with fixed timestamps and permissions, so identical sources give
+identical bytes. An FMU is stale when the digest of its sources, of pythonfmu's version and of this
+build code differs from the one recorded at its last build.
 """
 from __future__ import annotations
 
 import ast
 import hashlib
+import html
 import importlib
 import json
+import re
 import shutil
 import subprocess
 import sys
 import tempfile
+import tomllib
+import uuid
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,6 +39,10 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 BUILD_DIR = Path(__file__).resolve().parent / "build"
 SHIPPED_PACKAGES = ("fmus", "contact_model")
 MANIFEST_NAME = "railcosim_manifest.json"
+DEFAULT_SCENARIO = REPO_ROOT / "orchestrator" / "scenarios" / "default.toml"
+BUILD_CODE = (Path(__file__), Path(__file__).with_name("model_description.py"))
+GUID_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
+ZIP_DATE = (1980, 1, 1, 0, 0, 0)  # the earliest a zip entry can carry: no build time in the archive
 
 
 @dataclass(frozen=True)
@@ -73,17 +93,21 @@ def _module_file(module: str) -> Path | None:
     raise FileNotFoundError(f"module {module} imported by an FMU has no source under {REPO_ROOT}")
 
 
+def _imports(path: Path) -> list[ast.Import | ast.ImportFrom]:
+    return [n for n in ast.walk(ast.parse(path.read_text(), str(path))) if isinstance(n, (ast.Import, ast.ImportFrom))]
+
+
 def shipped_sources(script: Path) -> list[Path]:
     """Repository files the adapter ``script`` needs: transitive imports plus package __init__ files."""
     found: set[Path] = set()
     pending = [script]
     while pending:
         path = pending.pop()
-        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        for node in _imports(path):
             names = []
             if isinstance(node, ast.Import):
                 names = [a.name for a in node.names]
-            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            elif node.module and node.level == 0:
                 names = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
             for name in names:
                 parts = name.split(".")
@@ -101,14 +125,67 @@ def shipped_sources(script: Path) -> list[Path]:
     return sorted(found)
 
 
+def third_party_imports(script: Path) -> list[str]:
+    """Top-level packages outside railcosim and the standard library that the FMU's code imports."""
+    roots: set[str] = set()
+    for path in [script, *shipped_sources(script)]:
+        for node in _imports(path):
+            if isinstance(node, ast.Import):
+                roots |= {a.name.split(".")[0] for a in node.names}
+            elif node.module and node.level == 0:
+                roots.add(node.module.split(".")[0])
+    return sorted(r for r in roots if r not in SHIPPED_PACKAGES and r not in sys.stdlib_module_names
+                  and r != "__future__")
+
+
+def default_experiment():
+    """Start, stop and step of the shipped default scenario (the FMUs' DefaultExperiment)."""
+    from fmus.model_description import DefaultExperiment
+
+    sim = tomllib.loads(DEFAULT_SCENARIO.read_text())["simulation"]
+    return DefaultExperiment(float(sim.get("start_time", 0.0)), float(sim["stop_time"]), float(sim["step"]))
+
+
 def source_digest(spec: FmuSpec) -> str:
-    """sha256 over the adapter, its shipped sources (paths and contents) and pythonfmu's version."""
+    """sha256 over the adapter, its shipped sources, the build code, the default experiment and pythonfmu's version."""
     import pythonfmu
 
-    h = hashlib.sha256(f"pythonfmu {pythonfmu.__version__}\n".encode())
-    for f in [spec.script, *shipped_sources(spec.script)]:
+    h = hashlib.sha256(f"pythonfmu {pythonfmu.__version__}\n{default_experiment()}\n".encode())
+    for f in [spec.script, *shipped_sources(spec.script), *BUILD_CODE]:
         h.update(str(f.relative_to(REPO_ROOT)).encode() + b"\0" + f.read_bytes())
     return h.hexdigest()
+
+
+def private_package(spec: FmuSpec, digest: str) -> str:
+    """The package name the FMU's copy of the railcosim sources lives under."""
+    return f"railcosim_{spec.name}_{digest[:12]}"
+
+
+def rewrite_imports(path: Path, package: str) -> str:
+    """Source of ``path`` with every import of fmus/contact_model moved under ``package``.
+
+    ``from fmus.x import y`` becomes ``from <package>.fmus.x import y``; ``import fmus.x`` would bind the
+    name ``fmus`` and is refused (write ``from fmus import x`` or ``import fmus.x as name``)."""
+    lines = path.read_text().splitlines(keepends=True)
+    for node in _imports(path):
+        if isinstance(node, ast.ImportFrom):
+            modules = [node.module] if node.module and node.level == 0 else []
+        else:
+            modules = [a.name for a in node.names]
+            if any(a.name.split(".")[0] in SHIPPED_PACKAGES and a.asname is None for a in node.names):
+                raise RuntimeError(f"{path}:{node.lineno}: 'import {node.names[0].name}' in code shipped in an FMU: "
+                                   "use 'from ... import ...' or an alias, so the private package rewrite keeps names")
+        for module in modules:
+            root = module.split(".")[0]
+            if root not in SHIPPED_PACKAGES:
+                continue
+            row = node.lineno - 1
+            keyword = "from" if isinstance(node, ast.ImportFrom) else "import"
+            pattern = re.compile(rf"\b{keyword}(\s+){re.escape(module)}\b")
+            lines[row], n = pattern.subn(rf"{keyword}\g<1>{package}.{module}", lines[row], count=1)
+            if n != 1:
+                raise RuntimeError(f"{path}:{node.lineno}: cannot rewrite the import of {module} (one line per import)")
+    return "".join(lines)
 
 
 def fmu_path(name: str) -> Path:
@@ -126,32 +203,131 @@ def is_stale(spec: FmuSpec) -> bool:
                 and digest_file.read_text().strip() == source_digest(spec))
 
 
+def _stage_sources(spec: FmuSpec, package: str, resources: Path) -> str:
+    """Write the slave module, the private package and the manifest into ``resources``; the slave module name."""
+    slave_module = f"{package}_slave"
+    manifest = {}
+    for f in shipped_sources(spec.script):
+        rel = f.relative_to(REPO_ROOT)
+        target = resources / package / rel
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_text(rewrite_imports(f, package))
+        manifest[rel.as_posix()] = hashlib.sha256(target.read_bytes()).hexdigest()
+    (resources / package / "__init__.py").write_text(f'"""railcosim sources shipped in the FMU {spec.name}."""\n')
+    (resources / f"{slave_module}.py").write_text(rewrite_imports(spec.script, package))
+    (resources / MANIFEST_NAME).write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n")
+    (resources / "slavemodule.txt").write_text(slave_module)
+    import pythonfmu
+
+    runtime = resources / "pythonfmu"
+    runtime.mkdir()
+    for f in sorted(Path(pythonfmu.__file__).parent.glob("*.py")):
+        shutil.copyfile(f, runtime / f.name)
+    return slave_module
+
+
+_DESCRIBE = """
+import json, sys
+sys.path.insert(0, sys.argv[1])
+import importlib, inspect
+from pythonfmu import Fmi2Slave
+from fmus.model_description import model_description
+from fmus.build import default_experiment
+module = importlib.import_module(sys.argv[2])
+classes = [c for _, c in inspect.getmembers(module, inspect.isclass)
+           if issubclass(c, Fmi2Slave) and not inspect.isabstract(c) and c.__module__ == module.__name__]
+if len(classes) != 1:
+    raise SystemExit(f"expected one concrete Fmi2Slave class in {sys.argv[2]}, found {classes}")
+slave = classes[0](instance_name="describe", resources=sys.argv[1])
+xml = model_description(slave, slave.modelName, sys.argv[3], default_experiment(), type(slave).description)
+sys.stdout.write(json.dumps({"model_identifier": slave.modelName, "xml": xml.decode()}))
+"""
+
+
+def _describe(resources: Path, slave_module: str, guid: str) -> tuple[str, bytes]:
+    """(model identifier, modelDescription.xml) of the staged FMU, from a fresh interpreter (pythonfmu's
+    imports and the staged modules stay out of this one)."""
+    proc = subprocess.run([sys.executable, "-c", _DESCRIBE, str(resources), slave_module, guid],
+                          capture_output=True, text=True, cwd=resources)
+    if proc.returncode != 0:
+        raise RuntimeError(f"describing FMU module {slave_module} failed:\n{proc.stderr.strip()}")
+    out = json.loads(proc.stdout)
+    return out["model_identifier"], out["xml"].encode()
+
+
+def _documentation(spec: FmuSpec, model_identifier: str) -> bytes:
+    import platform
+
+    packages = ", ".join(third_party_imports(spec.script))
+    text = f"""<!DOCTYPE html>
+<html><head><meta charset="utf-8"><title>{html.escape(spec.name)}</title></head><body>
+<h1>railcosim FMU {html.escape(spec.name)} ({html.escape(model_identifier)})</h1>
+<p>{html.escape(spec.summary)}.</p>
+<h2>What a host needs</h2>
+<p>An FMI 2.0 co-simulation FMU made with pythonfmu 0.7.0: its binary runs the model in a Python
+interpreter. In a Python host (fmpy, railcosim) that is the host's own interpreter, which must be
+CPython {platform.python_version_tuple()[0]}.{platform.python_version_tuple()[1]} with these packages
+importable: {html.escape(packages)}. The FMU ships its own copy of the railcosim sources under a private
+package name, so it needs no railcosim installation and does not interfere with one.</p>
+<h2>Initialisation</h2>
+<p>Outputs are <code>initial="calculated"</code>: in initialization mode set the parameters, then get
+and set the connected variables in the order of the <code>InitialUnknowns</code> dependencies (one pass
+reaches the static equilibrium for any parameter set), then exit initialization mode. Inputs set before
+<code>fmi2DoStep(t, h)</code> are the values at t, held over the step (FMI standard); railcosim's implicit
+coupling sets the parameter <code>input_interpolation = "linear"</code> instead (end-of-step values,
+interpolated), as the vendor annotation in modelDescription.xml says.</p>
+</body></html>
+"""
+    return text.encode()
+
+
+def _binaries(model_identifier: str) -> dict[str, bytes]:
+    """pythonfmu's prebuilt libraries, named after the model identifier, per platform folder."""
+    import pythonfmu
+
+    source = Path(pythonfmu.__file__).parent / "resources" / "binaries"
+    out = {}
+    for f in sorted(source.rglob("*")):
+        if f.suffix in (".so", ".dll", ".dylib"):
+            out[f"binaries/{f.parent.relative_to(source).as_posix()}/{model_identifier}{f.suffix}"] = f.read_bytes()
+    return out
+
+
+def _write_zip(path: Path, entries: dict[str, bytes]) -> None:
+    """A zip with sorted entries, fixed timestamps and permissions (identical input, identical bytes)."""
+    with zipfile.ZipFile(path, "w") as zf:
+        for name in sorted(entries):
+            info = zipfile.ZipInfo(name, date_time=ZIP_DATE)
+            info.external_attr = 0o644 << 16
+            info.compress_type = zipfile.ZIP_DEFLATED
+            zf.writestr(info, entries[name], compresslevel=9)
+
+
 def build_fmu(spec: FmuSpec) -> Path:
-    """Build one FMU (in a subprocess, so pythonfmu's imports stay out of this interpreter)."""
+    """Build one FMU into fmus/build/<name>.fmu (atomically: a failed build leaves the old file)."""
     BUILD_DIR.mkdir(parents=True, exist_ok=True)
+    digest = source_digest(spec)
+    package = private_package(spec, digest)
     with tempfile.TemporaryDirectory(prefix=f"railcosim_{spec.name}_") as tmp:
-        stage = Path(tmp) / "stage"
-        manifest = {}
-        for f in shipped_sources(spec.script):
-            rel = f.relative_to(REPO_ROOT)
-            (stage / rel).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(f, stage / rel)
-            manifest[rel.as_posix()] = hashlib.sha256(f.read_bytes()).hexdigest()
-        (stage / MANIFEST_NAME).write_text(json.dumps(manifest, indent=1, sort_keys=True))
-        project_files = [str(p) for p in sorted(stage.iterdir())]
-        out = Path(tmp) / "out"
-        code = ("import sys; from pythonfmu.builder import FmuBuilder; "
-                "FmuBuilder.build_FMU(sys.argv[1], dest=sys.argv[2], project_files=sys.argv[3:], "
-                "canGetAndSetFMUstate=True)")
-        proc = subprocess.run([sys.executable, "-c", code, str(spec.script), str(out), *project_files],
-                              cwd=tmp, capture_output=True, text=True)
-        if proc.returncode != 0:
-            raise RuntimeError(f"building FMU {spec.name} from {spec.script} failed:\n{proc.stderr.strip()}")
-        built = list(out.glob("*.fmu"))
-        if len(built) != 1:
-            raise RuntimeError(f"building FMU {spec.name}: expected one .fmu in {out}, found {built}")
-        shutil.move(str(built[0]), fmu_path(spec.name))
-    _digest_path(spec.name).write_text(source_digest(spec) + "\n")
+        root = Path(tmp) / "fmu"
+        resources = root / "resources"
+        resources.mkdir(parents=True)
+        slave_module = _stage_sources(spec, package, resources)
+        entries = {f"resources/{f.relative_to(resources).as_posix()}": f.read_bytes()
+                   for f in sorted(resources.rglob("*")) if f.is_file() and "__pycache__" not in f.parts}
+        model_identifier, draft = _describe(resources, slave_module, GUID_PLACEHOLDER)
+        entries |= _binaries(model_identifier)
+        entries["documentation/index.html"] = _documentation(spec, model_identifier)
+        content = hashlib.sha256()
+        for name in sorted(entries):
+            content.update(name.encode() + b"\0" + hashlib.sha256(entries[name]).digest())
+        content.update(draft)
+        guid = "{" + str(uuid.UUID(bytes=content.digest()[:16], version=5)) + "}"
+        entries["modelDescription.xml"] = draft.replace(f'guid="{GUID_PLACEHOLDER}"'.encode(), f'guid="{guid}"'.encode(), 1)
+        staged = Path(tmp) / f"{spec.name}.fmu"
+        _write_zip(staged, entries)
+        shutil.move(str(staged), fmu_path(spec.name))
+    _digest_path(spec.name).write_text(digest + "\n")
     return fmu_path(spec.name)
 
 

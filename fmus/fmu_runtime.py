@@ -30,13 +30,13 @@ restored any number of times.
 from __future__ import annotations
 
 import copy
-import hashlib
-import json
 import os
+import pickle
+import re
 import sys
 from abc import abstractmethod
-from pathlib import Path
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, Callable, Iterable
 
 import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real, String
@@ -49,9 +49,8 @@ from pythonfmu.enums import Fmi2Status
 # to balance it; the dicts live until the interpreter ends, as module dicts do anyway.
 _BALANCING_REFERENCES: list[dict] = []
 
-_LOADED_DIGESTS: dict[str, str] = {}  # module name -> sha256 of the source it was loaded from
-
-INTERPOLATION_MODES = ("linear", "hold")
+INTERPOLATION_MODES = ("hold", "linear")
+_UNIT_PREFIX = re.compile(r"^\[([^\]]*)\]\s*(.*)$", re.S)
 N_WHEELS = 4  # the interface contract's wheels: 1 = wheelset 1 right, 2 = wheelset 1 left, 3, 4 likewise
 
 
@@ -81,6 +80,39 @@ def copy_state(state: dict[str, Any]) -> dict[str, Any]:
     return {k: (v.copy() if isinstance(v, np.ndarray) else copy.deepcopy(v)) for k, v in state.items()}
 
 
+@dataclass(frozen=True)
+class PortDeclaration:
+    """What the model description says of an input or output beyond pythonfmu's variable.
+
+    ``unit`` is an FMI unit name ('' when dimensionless); ``nominal`` the typical magnitude (the master
+    scales coupling tolerances by it); ``step_dependencies`` the inputs an output depends on directly at a
+    communication point (direct feedthrough: the output changes when they are set, without a doStep),
+    ``initial_dependencies`` those it depends on in initialization mode (every output also depends on the
+    parameters there).
+    """
+
+    name: str
+    causality: str  # "input" | "output"
+    unit: str
+    description: str
+    start: float | None = None
+    nominal: float | None = None
+    step_dependencies: tuple[str, ...] = ()
+    initial_dependencies: tuple[str, ...] = ()
+
+
+def split_unit(text: str) -> tuple[str, str]:
+    """'[N/m] what it is' -> ('N/m', 'what it is'); the unit '1' means dimensionless ('')."""
+    m = _UNIT_PREFIX.match(text)
+    if not m:
+        return "", text
+    unit = m.group(1).strip()
+    return ("" if unit == "1" else unit), m.group(2).strip()
+
+
+Dependencies = Callable[[int], Iterable[str]]  # wheel index i (1..N) -> input names
+
+
 class RailcosimSlave(Fmi2Slave):
     """Base adapter: named scalar ports over numpy vectors, first-order-hold inputs, full state."""
 
@@ -90,8 +122,8 @@ class RailcosimSlave(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         balance_pythonfmu_module_dict(type(self).__module__)
-        verify_shipped_sources(self.resources)
         self.params: dict[str, Any] = {}
+        self.ports: dict[str, PortDeclaration] = {}
         self._input_names: list[str] = []
         self._output_names: list[str] = []
         self.u = np.zeros(0)
@@ -100,9 +132,17 @@ class RailcosimSlave(Fmi2Slave):
         self.time = 0.0
         self.model = None
         self._initializing = True
+        self._inputs_changed = False
         self._failure: str | None = None
-        self.add_parameter("input_interpolation", "linear",
-                           "how inputs vary across a step: 'linear' from the last accepted values (2nd order) or 'hold'")
+        self.add_parameter("input_interpolation", "hold",
+                           "how inputs vary across a step: 'hold' (FMI standard: the values set before doStep(t, h) "
+                           "are those at t, held) or 'linear' (railcosim's implicit coupling: they are the values at "
+                           "t + h, reached linearly from the last accepted ones; second order in h)")
+
+    @property
+    def has_feedthrough(self) -> bool:
+        """True if some output depends directly on an input at a communication point."""
+        return any(p.step_dependencies for p in self.ports.values())
 
     # ----------------------------------------------------------------- declarations
     def add_parameter(self, name: str, default, description: str) -> None:
@@ -120,38 +160,51 @@ class RailcosimSlave(Fmi2Slave):
         self.register_variable(kind(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
                                     description=description, getter=getter, setter=setter))
 
-    def add_input(self, name: str, start: float, description: str) -> None:
-        """A continuous Real input with its start value."""
+    def add_input(self, name: str, start: float, description: str, nominal: float | None = None) -> None:
+        """A continuous Real input with its start value; ``description`` may begin with '[unit]'."""
         j = len(self._input_names)
         self._input_names.append(name)
         self.u = np.append(self.u, float(start))
         self.u_prev = self.u.copy()
+        unit, text = split_unit(description)
+        self.ports[name] = PortDeclaration(name, "input", unit, text, start=float(start), nominal=nominal)
 
         def setter(value):
             self.u[j] = value
+            self._inputs_changed = True
 
         self.register_variable(Real(name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
-                                    description=description, getter=lambda: self.u[j], setter=setter))
+                                    description=text, getter=lambda: self.u[j], setter=setter))
 
-    def add_output(self, name: str, description: str) -> None:
-        """A continuous Real output (initial exact, start 0)."""
+    def add_output(self, name: str, description: str, step_dependencies: Iterable[str] = (),
+                   initial_dependencies: Iterable[str] = (), nominal: float | None = None) -> None:
+        """A continuous Real output, computed in initialization mode (initial calculated); dependencies as in
+        PortDeclaration, by input name."""
         j = len(self._output_names)
         self._output_names.append(name)
         self.y = np.append(self.y, 0.0)
+        unit, text = split_unit(description)
+        self.ports[name] = PortDeclaration(name, "output", unit, text, nominal=nominal,
+                                           step_dependencies=tuple(step_dependencies),
+                                           initial_dependencies=tuple(initial_dependencies))
         self.register_variable(Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
-                                    initial=Fmi2Initial.exact, description=description, getter=lambda: self.y[j]))
+                                    initial=Fmi2Initial.calculated, description=text, getter=lambda: self.y[j]))
 
     def add_wheel_inputs(self, table, body: str = "wheel") -> None:
-        """Inputs ``body[i].key`` for every wheel i from rows (key, start, description with {i})."""
-        for key, start, text in table:
+        """Inputs ``body[i].key`` for every wheel i from rows (key, start, description with {i}[, nominal])."""
+        for key, start, text, *nominal in table:
             for i in range(1, N_WHEELS + 1):
-                self.add_input(f"{body}[{i}].{key}", start, text.format(i=i))
+                self.add_input(f"{body}[{i}].{key}", start, text.format(i=i), *nominal)
 
-    def add_wheel_outputs(self, table, body: str = "wheel") -> None:
-        """Outputs ``body[i].key`` for every wheel i from rows (key, description with {i})."""
-        for key, text in table:
+    def add_wheel_outputs(self, table, body: str = "wheel", step_dependencies: Dependencies | None = None,
+                          initial_dependencies: Dependencies | None = None) -> None:
+        """Outputs ``body[i].key`` for every wheel i from rows (key, description with {i}[, nominal]); the
+        dependency callables give, per wheel, the inputs every output of the table depends on."""
+        for key, text, *nominal in table:
             for i in range(1, N_WHEELS + 1):
-                self.add_output(f"{body}[{i}].{key}", text.format(i=i))
+                self.add_output(f"{body}[{i}].{key}", text.format(i=i),
+                                step_dependencies(i) if step_dependencies else (),
+                                initial_dependencies(i) if initial_dependencies else (), *nominal)
 
     # ----------------------------------------------------------------- subclass hooks
     @abstractmethod
@@ -170,6 +223,11 @@ class RailcosimSlave(Fmi2Slave):
     def advance(self, t: float, h: float, u_start: np.ndarray, u_end: np.ndarray) -> np.ndarray:
         """See the class docstring."""
 
+    def current_outputs(self, u: np.ndarray) -> np.ndarray:
+        """Outputs at the present communication point for inputs ``u`` just set (models with direct
+        feedthrough override this; the others' outputs are states, unchanged by a set)."""
+        return self.y
+
     # ----------------------------------------------------------------- FMI semantics
     def _fail(self, where: str, exc: Exception) -> None:
         """Record and log an error; every later doStep fails with it."""
@@ -186,12 +244,16 @@ class RailcosimSlave(Fmi2Slave):
         return self.model
 
     def get_real(self, vrs):
-        if self._initializing and self._output_names and self._failure is None:
+        if self._failure is None and self._output_names and (self._initializing or self._inputs_changed):
             try:
                 self._model()
-                self.y = np.asarray(self.initial_outputs(self.u.copy()), dtype=float)
+                if self._initializing:
+                    self.y = np.asarray(self.initial_outputs(self.u.copy()), dtype=float)
+                elif self.has_feedthrough:
+                    self.y = np.asarray(self.current_outputs(self.u.copy()), dtype=float)
+                self._inputs_changed = False
             except Exception as exc:
-                self._fail("initial outputs", exc)
+                self._fail("outputs", exc)
         return super().get_real(vrs)
 
     def setup_experiment(self, start_time, stop_time, tolerance):
@@ -205,6 +267,7 @@ class RailcosimSlave(Fmi2Slave):
             self._model()
             self.y = np.asarray(self.initialize(self.u.copy()), dtype=float)
             self.u_prev = self.u.copy()
+            self._inputs_changed = False
         except Exception as exc:
             self._fail("exit_initialization_mode", exc)
 
@@ -221,6 +284,7 @@ class RailcosimSlave(Fmi2Slave):
             return False
         self.u_prev = u_end
         self.time = current_time + step_size
+        self._inputs_changed = False
         return True
 
     def _get_fmu_state(self):
@@ -228,7 +292,7 @@ class RailcosimSlave(Fmi2Slave):
             "model_state": copy_state(self.model.state) if self.model is not None else None,
             "u": self.u.copy(), "u_prev": self.u_prev.copy(), "y": self.y.copy(),
             "time": self.time, "initializing": self._initializing, "params": dict(self.params),
-            "failure": self._failure,
+            "failure": self._failure, "inputs_changed": self._inputs_changed,
         }
 
     def _set_fmu_state(self, state):
@@ -239,33 +303,16 @@ class RailcosimSlave(Fmi2Slave):
         self.time = state["time"]
         self._initializing = state["initializing"]
         self._failure = state["failure"]
+        self._inputs_changed = state["inputs_changed"]
         if state["model_state"] is not None:
             self._model().state = copy_state(state["model_state"])
 
+    # pythonfmu calls these on the class for fmi2SerializeFMUstate / fmi2DeSerializeFMUstate; the state is
+    # plain data (numpy arrays, numbers, strings), so pickle keeps it complete and bit-exact
+    @classmethod
+    def _fmu_state_to_bytes(cls, state) -> bytes:
+        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
 
-def verify_shipped_sources(resources: str | None) -> None:
-    """Refuse to run if this process already loaded railcosim modules other than the ones shipped.
-
-    pythonfmu imports FMU code into the host interpreter, so two FMUs built from different railcosim
-    sources would silently share whichever module was imported first. A module's digest is taken
-    when first verified (its file may be gone later, e.g. an FMU unpacked to a temporary folder).
-    """
-    if not resources:
-        return
-    manifest_path = Path(resources) / "railcosim_manifest.json"
-    if not manifest_path.is_file():
-        return
-    for rel, digest in json.loads(manifest_path.read_text()).items():
-        module_name = rel[:-3].replace("/", ".").removesuffix(".__init__")
-        module = sys.modules.get(module_name)
-        if module is None:
-            continue
-        if module_name not in _LOADED_DIGESTS:
-            source = Path(getattr(module, "__file__", "") or "")
-            if not source.is_file():
-                continue
-            _LOADED_DIGESTS[module_name] = hashlib.sha256(source.read_bytes()).hexdigest()
-        if _LOADED_DIGESTS[module_name] != digest:
-            raise RuntimeError(
-                f"FMU resources {resources} ship {rel} with another content than the module {module_name} "
-                f"already loaded in this process: rebuild the FMU (railcosim build) or run it in its own process")
+    @classmethod
+    def _fmu_state_from_bytes(cls, data: bytes):
+        return pickle.loads(data)

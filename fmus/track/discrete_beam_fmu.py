@@ -22,5 +22,6 @@ class DiscreteBeamTrackFmu(TrackAdapter):
     """Two discretely supported Timoshenko rails (modal), loaded by four moving wheels."""
 
     description = "railcosim discrete_beam: Timoshenko rails on discrete supports, modal, vertical"
+    direct_feedthrough = True  # static correction: the rail deflection follows the present loads
     model_factory = staticmethod(make_model)
     parameter_defaults = staticmethod(default_parameters)

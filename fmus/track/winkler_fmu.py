@@ -22,5 +22,6 @@ class WinklerTrackFmu(TrackAdapter):
     """Two Euler-Bernoulli rails on a Winkler foundation (modal), loaded by four moving wheels."""
 
     description = "railcosim winkler: Euler-Bernoulli rails on a continuous Winkler foundation, modal, vertical"
+    direct_feedthrough = True  # static correction: the rail deflection follows the present loads
     model_factory = staticmethod(make_model)
     parameter_defaults = staticmethod(default_parameters)

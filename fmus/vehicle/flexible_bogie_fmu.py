@@ -14,7 +14,7 @@ from fmus.vehicle.vehicle_adapter import CONTRACT_OUTPUTS, NORMAL_FORCE_INPUT, V
 INPUTS = (NORMAL_FORCE_INPUT,
           ("Fx", 0.0, "[N] longitudinal tangential force of the rail on wheel {i}, along the direction of travel"),
           ("Fy", 0.0, "[N] lateral tangential force of the rail on wheel {i}, positive to the right"),
-          ("Mz", 0.0, "[N m] spin moment of the rail on wheel {i} about the downward contact normal"))
+          ("Mz", 0.0, "[N.m] spin moment of the rail on wheel {i} about the downward contact normal"))
 OUTPUTS = CONTRACT_OUTPUTS + (
     ("vx_slip", "[m/s] longitudinal velocity of wheel {i}'s material at the contact relative to the rail (creepage xi = vx_slip/V)"),
     ("vy", "[m/s] lateral velocity of wheel {i}'s material at the contact relative to the rail, to the right (eta = vy/V)"),

@@ -17,7 +17,8 @@ CONTRACT_OUTPUTS = (("x", "[m] position of wheel {i} along the track"),
                     ("z", "[m] height of wheel {i}'s contact point from static equilibrium, positive downward"),
                     ("vz", "[m/s] vertical velocity of wheel {i}'s contact point, positive downward"),
                     ("Fz_static", "[N] static load of wheel {i}, used to initialise the contact"))
-NORMAL_FORCE_INPUT = ("Fz", 115e3, "[N] normal contact force on wheel {i}, compression positive (pushes the wheel up)")
+NORMAL_FORCE_INPUT = ("Fz", 115e3, "[N] normal contact force on wheel {i}, compression positive (pushes the wheel up)",
+                      1e5)
 
 
 class VehicleAdapter(RailcosimSlave):
@@ -33,7 +34,7 @@ class VehicleAdapter(RailcosimSlave):
         for name, value in self.parameter_defaults().items():
             self.add_parameter(name, value, self.parameter_description(name))
         self.add_wheel_inputs(self.inputs)
-        self.add_wheel_outputs(self.outputs)
+        self.add_wheel_outputs(self.outputs)  # states and parameters only: no direct feedthrough
 
     def parameter_description(self, name: str) -> str:
         return f"{type(self).__name__} parameter {name}"

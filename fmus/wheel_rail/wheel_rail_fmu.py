@@ -21,10 +21,10 @@ INPUTS = (("wheel", "z", 0.0, "[m] wheel {i} contact point height, positive down
           ("wheel", "vy", 0.0, "[m/s] lateral slip velocity of wheel {i} at the contact (eta = vy/V)"),
           ("wheel", "omega_z", 0.0, "[rad/s] spin of wheel {i} about the contact normal (phi = omega_z/V)"),
           ("wheel", "V", 0.0, "[m/s] running speed of wheel {i} (0: no creep forces)"))
-OUTPUTS = (("Fz", "[N] normal contact force on wheel {i}, compression positive"),
-           ("Fx", "[N] longitudinal creep force on wheel {i}"),
-           ("Fy", "[N] lateral creep force on wheel {i}"),
-           ("Mz", "[N m] spin moment on wheel {i}"),
+OUTPUTS = (("Fz", "[N] normal contact force on wheel {i}, compression positive", 1e5),
+           ("Fx", "[N] longitudinal creep force on wheel {i}", 1e4),
+           ("Fy", "[N] lateral creep force on wheel {i}", 1e4),
+           ("Mz", "[N.m] spin moment on wheel {i}", 1e2),
            ("penetration", "[m] wheel {i} penetration (negative: no contact)"),
            ("a", "[m] contact patch semi-axis along the track, wheel {i}"),
            ("b", "[m] contact patch lateral semi-axis, wheel {i}"),
@@ -34,6 +34,7 @@ OUTPUTS = (("Fz", "[N] normal contact force on wheel {i}, compression positive")
            ("phi", "[1/m] spin creepage, wheel {i}"),
            ("adhesion", "[1] share of the contact patch in stick, wheel {i}"),
            ("irregularity", "[m] rail irregularity depth under wheel {i}, positive downward"))
+STATIC_LOAD = "Fz_static"
 
 
 class WheelRailInterface(RailcosimSlave):
@@ -48,7 +49,11 @@ class WheelRailInterface(RailcosimSlave):
             self.add_parameter(name, value, f"wheel-rail contact parameter {name}")
         for body, key, start, text in INPUTS:
             self.add_wheel_inputs([(key, start, text)], body=body)
-        self.add_wheel_outputs(OUTPUTS)
+        kinematics = [(body, key) for body, key, *_ in INPUTS if key != STATIC_LOAD]
+        self.add_wheel_outputs(OUTPUTS[:1], step_dependencies=lambda i: [f"{b}[{i}].{k}" for b, k in kinematics],
+                               initial_dependencies=lambda i: [f"wheel[{i}].{STATIC_LOAD}"])
+        self.add_wheel_outputs(OUTPUTS[1:-1], step_dependencies=lambda i: [f"{b}[{i}].{k}" for b, k in kinematics])
+        self.add_wheel_outputs(OUTPUTS[-1:], step_dependencies=lambda i: [f"wheel[{i}].x"])
 
     def build_model(self):
         self.tangential = make_tangential(self.params)  # stateless: not part of the FMU state
@@ -74,8 +79,12 @@ class WheelRailInterface(RailcosimSlave):
     def initialize(self, u):
         zw, _, zr, _, x, F_static = self._split(u)[:6]
         self.model.initialize(zw, zr, x, F_static)
-        return self._outputs(u, np.zeros(N_WHEELS))
+        self.model.state["speed"] = np.zeros(N_WHEELS)  # wheel speeds (m/s) estimated over the last step
+        return self._outputs(u, self.model.state["speed"])
+
+    def current_outputs(self, u):
+        return self._outputs(u, self.model.state["speed"])
 
     def advance(self, t, h, u_start, u_end):
-        speed = (self._split(u_end)[4] - self._split(self.u_prev)[4]) / h
-        return self._outputs(u_end, speed)
+        self.model.state["speed"] = (self._split(u_end)[4] - self._split(self.u_prev)[4]) / h
+        return self._outputs(u_end, self.model.state["speed"])

@@ -2,6 +2,7 @@
 import gc
 import sys
 import types
+import zipfile
 
 import fmpy
 import numpy as np
@@ -81,10 +82,12 @@ def test_pythonfmu_stolen_module_reference_is_balanced(built_fmus):
     owners. (Without the balance it grows by one less each time, until the dict is freed in use.)
     """
     path = built_fmus["hertz"]
+    with zipfile.ZipFile(path) as z:
+        slave_module = z.read("resources/slavemodule.txt").decode().strip()
     rows = []
     for k in range(4):
         _, fmu, _, _ = _open(path, f"refcount_{k}")
-        d = sys.modules["wheel_rail_fmu"].__dict__
+        d = sys.modules[slave_module].__dict__
         gc.collect()
         owners = sum(1 for o in gc.get_objects() if isinstance(o, types.FunctionType) and o.__globals__ is d)
         rows.append((sys.getrefcount(d), owners))
