@@ -53,6 +53,8 @@ def cmd_run(args) -> int:
         if log_path is not None:
             print(f"partial log written to {log_path}", file=sys.stderr)
         raise
+    if s.terminated_by:
+        print(f"FMU instance '{s.terminated_by}' ended the simulation at t={s.end_ns * 1e-9:.9g} s")
     print(f"run finished: {s.steps} steps of {scenario.step_ns * 1e-9:g} s in {s.wall_seconds:.2f} s wall "
           f"({s.seconds_inside_fmus:.2f} s inside FMUs); iterations total {s.total_iterations}, "
           f"mean {s.total_iterations / max(s.steps, 1):.2f}, max {s.max_iterations}")
@@ -65,16 +67,13 @@ def cmd_run(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from orchestrator.execution import check_builtin_parameters, resolve_fmu_paths
-    from orchestrator.slave import FmuSlave
-    from orchestrator.wiring import resolve_wiring
+    """Every check `run` makes before it instantiates an FMU (orchestrator.execution.prepare)."""
+    from orchestrator.execution import prepare
 
     scenario = load_from_args(args)
-    paths = resolve_fmu_paths(scenario)
-    slaves = {n: FmuSlave(n, p, scenario.fmus[n].parameters) for n, p in paths.items()}
+    slaves = {}
     try:
-        wiring = resolve_wiring(scenario, {n: s.model_description for n, s in slaves.items()})
-        check_builtin_parameters(scenario)
+        wiring = prepare(scenario, slaves).wiring
     finally:
         for s in slaves.values():
             s.close()

@@ -9,9 +9,11 @@ point and step from t to t + h. Inputs set before a doStep are the coupling valu
   the order and Y(t) of later ones.
 * ``Implicit``: the Gauss-Seidel sweep is a map x -> H(x) of the values on the backward (cut)
   connections; every step saves all FMU states, then repeats restore -> sweep until the residual
-  H(x) - x satisfies |r| <= abs_tol + rel_tol |H(x)| componentwise, with an acceleration scheme
-  proposing each new x. Non-convergence raises CouplingError or, on request, is accepted with a
-  warning.
+  H(x) - x satisfies |r| <= tol_abs + rel_tol |H(x)| componentwise (tol_abs per cut variable, see
+  CouplingConfig: scaled by its nominal unless set absolutely), with an acceleration scheme proposing
+  each new x. Non-convergence raises CouplingError or, on request, is accepted with a warning. The
+  inputs set are end-of-step values: FMUs that offer it (a railcosim vendor annotation) interpolate
+  them linearly from the last accepted ones, the others hold them over the step.
 """
 from __future__ import annotations
 
@@ -100,6 +102,10 @@ class Implicit(CouplingScheme):
                                  f"{', '.join(repr(m) for m in missing)} cannot (canGetAndSetFMUstate is false); "
                                  "use coupling.algorithm = 'gauss-seidel' or 'jacobi' with such FMUs"])
         self.cut = wiring.backward_sources()
+        self.abs_tol = absolute_tolerances(self.cut, wiring, config)
+        for s in slaves.values():
+            if hasattr(s, "request_end_of_step_inputs"):
+                s.request_end_of_step_inputs()
         self.acceleration = make_acceleration(config.acceleration, config.relaxation, config.iqn_reuse)
         self._x_history: list[np.ndarray] = []
 
@@ -125,7 +131,7 @@ class Implicit(CouplingScheme):
                 self.sweep(t, h, Y_work, rollback=True)
                 Hx = Y_work[self.cut]
                 r = Hx - x
-                tol = cfg.abs_tol + cfg.rel_tol * np.abs(Hx)
+                tol = self.abs_tol + cfg.rel_tol * np.abs(Hx)
                 ratio = float(np.max(np.abs(r) / tol)) if len(r) else 0.0
                 norm = float(np.linalg.norm(r))
                 report.iterations, report.residual_norm, report.residual_max_ratio = k, norm, ratio
@@ -148,6 +154,15 @@ class Implicit(CouplingScheme):
         self.Y = Y_work
         self._x_history = (self._x_history + [x.copy()])[-2:]
         return report
+
+
+def absolute_tolerances(cut: np.ndarray, wiring: Wiring, config: CouplingConfig) -> np.ndarray:
+    """Absolute tolerance of each cut variable: its connection's own, else coupling.abs_tol, else
+    coupling.nominal_tol times its nominal."""
+    nominal = wiring.nominal[cut] if wiring.nominal is not None else np.ones(len(cut))
+    default = config.nominal_tol * nominal if config.abs_tol is None else np.full(len(cut), config.abs_tol)
+    per_connection = wiring.tolerance or {}
+    return np.array([per_connection.get(int(i), d) for i, d in zip(cut, default)], dtype=float)
 
 
 SCHEMES = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel, "implicit": Implicit}

@@ -21,11 +21,13 @@ class ScenarioError(RailcosimError):
 class FmuError(RailcosimError):
     """An FMI call that returned an error status."""
 
-    def __init__(self, instance: str, function: str, status: str, messages: list[str] | None = None):
-        self.instance, self.function, self.status = instance, function, status
+    def __init__(self, instance: str, function: str, status: str, messages: list[str] | None = None,
+                 time_s: float | None = None):
+        self.instance, self.function, self.status, self.time_s = instance, function, status, time_s
         self.messages = list(messages or [])
         detail = "".join(f"\n    {m}" for m in self.messages[-5:])
-        super().__init__(f"FMU instance '{instance}': {function} returned {status}{detail}")
+        at = f" at t={time_s:.9g} s" if time_s is not None else ""
+        super().__init__(f"FMU instance '{instance}': {function}{at} returned {status}{detail}")
 
 
 class CouplingError(RailcosimError):
@@ -37,3 +39,14 @@ class CouplingError(RailcosimError):
             f"coupling did not converge in the step starting at t={time_s:.6f} s: after {iterations} iterations "
             f"the largest residual/tolerance ratio is {residual / tolerance:.3g}; try a smaller step, another "
             "acceleration (coupling.acceleration = \"iqn-ils\"), more iterations, or coupling.on_nonconvergence = \"warn\"")
+
+
+class SimulationTerminated(RailcosimError):
+    """An FMU ended the simulation (fmi2Discard with fmi2Terminated): the run stops cleanly at that time."""
+
+    def __init__(self, instance: str, time_s: float, messages: list[str] | None = None):
+        self.instance, self.time_s = instance, time_s
+        self.messages = list(messages or [])
+        detail = f": {self.messages[-1]}" if self.messages else ""
+        super().__init__(f"FMU instance '{instance}' requested the end of the simulation in the step from "
+                         f"t={time_s:.9g} s{detail}")

@@ -1,10 +1,12 @@
 """Execution of a scenario: FMUs loaded and wired, initialised together, stepped, always freed.
 
-``run_scenario`` is the glue between the pieces: slaves (orchestrator.slave), wiring
-(orchestrator.wiring), the coupling scheme (orchestrator.coupling) and observers. Every FMU
-instance is terminated and freed on every path (success, error, Ctrl-C, SIGTERM turned into
-KeyboardInterrupt by the CLI), and observers are closed after that, so the MCAP log is complete up
-to the failure.
+``prepare`` loads the FMUs, resolves the wiring and makes the coupling scheme: everything that can
+refuse a scenario before a run (``railcosim validate`` calls it too, so the two agree). ``run_scenario``
+is the glue between the pieces: slaves (orchestrator.slave), wiring (orchestrator.wiring), the
+coupling scheme (orchestrator.coupling) and observers. Every FMU instance is terminated and freed on
+every path (success, error, Ctrl-C, SIGTERM turned into KeyboardInterrupt by the CLI), and observers
+are closed after that, so the MCAP log is complete up to the failure. An FMU that requests the end of
+the simulation (fmi2Discard + fmi2Terminated) ends the run there, as a success.
 """
 from __future__ import annotations
 
@@ -21,10 +23,10 @@ import numpy as np
 from orchestrator.slave import FmuSlave, demote_fmu_resource_paths
 
 demote_fmu_resource_paths()  # a process spawned from one that ran FMUs inherits their sys.path entries
-import contact_model  # noqa: E402,F401  railcosim FMUs ship copies of these packages: the installed ones
-import fmus  # noqa: E402,F401  must be imported first so that FMUs use them (their manifests check it)
-from orchestrator.coupling import make_scheme  # noqa: E402
-from orchestrator.errors import RailcosimError, ScenarioError  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
+
+from orchestrator.coupling import CouplingScheme, make_scheme  # noqa: E402
+from orchestrator.errors import RailcosimError, ScenarioError, SimulationTerminated  # noqa: E402
 from orchestrator.observers import InstanceInfo, Observer, PortInfo, RunInfo, RunSummary  # noqa: E402
 from orchestrator.scenario import Scenario  # noqa: E402
 from orchestrator.wiring import Wiring, resolve_wiring  # noqa: E402
@@ -63,10 +65,14 @@ def check_builtin_parameters(scenario: Scenario) -> None:
 
 
 def _port(var) -> PortInfo:
+    """Name, description and unit of a variable: the unit from modelDescription.xml (its own or its
+    declared type's), or a leading '[unit]' of the description as some FMUs write it."""
     desc = var.description or ""
+    unit = getattr(var, "unit", None) or getattr(getattr(var, "declaredType", None), "unit", None) or ""
     m = _UNIT_IN_DESCRIPTION.match(desc)
-    unit, text = (m.group(1), m.group(2)) if m else ((getattr(var, "unit", None) or ""), desc)
-    return PortInfo(var.name, text, unit)
+    if m:
+        unit, desc = unit or m.group(1), m.group(2)
+    return PortInfo(var.name, desc, unit, var.type)
 
 
 def _versions() -> dict[str, str]:
@@ -129,6 +135,29 @@ def _initialize(slaves: dict[str, FmuSlave], wiring: Wiring, Y: np.ndarray) -> N
         Y[off:off + len(wiring.outputs[name])] = slaves[name].get_outputs()
 
 
+@dataclass
+class Prepared:
+    """A scenario ready to run: its FMUs loaded (not instantiated), the wiring and the coupling scheme."""
+
+    slaves: dict[str, FmuSlave]
+    wiring: Wiring
+    scheme: CouplingScheme
+
+
+def prepare(scenario: Scenario, slaves: dict[str, FmuSlave]) -> Prepared:
+    """Load the FMUs into ``slaves`` (the caller closes them, also on failure), resolve the wiring, check
+    the built-in parameters and make the coupling scheme; raises ScenarioError with every problem."""
+    paths = resolve_fmu_paths(scenario)
+    for name, entry in scenario.fmus.items():
+        slaves[name] = FmuSlave(name, paths[name], entry.parameters)
+    wiring = resolve_wiring(scenario, {n: s.model_description for n, s in slaves.items()})
+    check_builtin_parameters(scenario)
+    for name in wiring.order:
+        slaves[name].select_ports(wiring.inputs[name], wiring.outputs[name])
+    scheme = make_scheme({n: slaves[n] for n in wiring.order}, wiring, scenario.coupling)
+    return Prepared(slaves, wiring, scheme)
+
+
 def run_scenario(scenario: Scenario, observers: list[Observer] = ()) -> RunSummary:
     """Run a validated scenario; raises a RailcosimError subclass on any failure after telling the observers."""
     wall0 = time.perf_counter()
@@ -141,14 +170,7 @@ def run_scenario(scenario: Scenario, observers: list[Observer] = ()) -> RunSumma
             o.on_log(t_ns, level, text)
 
     try:
-        paths = resolve_fmu_paths(scenario)
-        for name, entry in scenario.fmus.items():
-            slaves[name] = FmuSlave(name, paths[name], entry.parameters)
-        wiring = resolve_wiring(scenario, {n: s.model_description for n, s in slaves.items()})
-        check_builtin_parameters(scenario)
-        for name in wiring.order:
-            slaves[name].select_ports(wiring.inputs[name], wiring.outputs[name])
-        scheme = make_scheme({n: slaves[n] for n in wiring.order}, wiring, scenario.coupling)
+        wiring, scheme = (ready := prepare(scenario, slaves)).wiring, ready.scheme
         t0_ns = time.time_ns() // 1_000_000 * 1_000_000 if scenario.log.t0 == "wallclock" else 0
         info = _run_info(scenario, slaves, wiring, t0_ns)
         for o in observers:
@@ -170,12 +192,18 @@ def run_scenario(scenario: Scenario, observers: list[Observer] = ()) -> RunSumma
             o.on_step(t_ns, values(), None)
         cut = wiring.backward_sources()
         peaks_lo, peaks_hi = scheme.Y[cut].copy(), scheme.Y[cut].copy()
-        total_iter = max_iter = nonconverged = 0
+        total_iter = max_iter = nonconverged = steps = 0
+        terminated = None
         h = scenario.step_ns * 1e-9
         for n in range(scenario.n_steps):
             t_ns = scenario.start_ns + n * scenario.step_ns
-            report = scheme.step(t_ns * 1e-9, h)
+            try:
+                report = scheme.step(t_ns * 1e-9, h)
+            except SimulationTerminated as exc:
+                terminated = exc
+                break
             t_ns = scenario.start_ns + (n + 1) * scenario.step_ns
+            steps += 1
             total_iter += report.iterations
             max_iter = max(max_iter, report.iterations)
             if not report.converged:
@@ -186,13 +214,16 @@ def run_scenario(scenario: Scenario, observers: list[Observer] = ()) -> RunSumma
             np.maximum(peaks_hi, scheme.Y[cut], out=peaks_hi)
             for o in started:
                 o.on_step(t_ns, values(), report)
+        if terminated is not None:
+            log("info", f"terminated: {terminated}; the run ends at t={t_ns * 1e-9:.9g} s")
         names = [wiring.output_label(i) for i in cut]
         summary = RunSummary(
-            wall_seconds=time.perf_counter() - wall0, steps=scenario.n_steps, total_iterations=total_iter,
+            wall_seconds=time.perf_counter() - wall0, steps=steps, total_iterations=total_iter,
             max_iterations=max_iter, seconds_inside_fmus=sum(s.seconds_inside for s in slaves.values()),
             peak_outputs={f"{k} min": float(lo) for k, lo in zip(names, peaks_lo)}
             | {f"{k} max": float(hi) for k, hi in zip(names, peaks_hi)},
-            nonconverged_steps=nonconverged)
+            nonconverged_steps=nonconverged, terminated_by=terminated.instance if terminated else None,
+            end_ns=t_ns)
         log("info", f"end: {summary.steps} steps, {summary.total_iterations} iterations, "
                     f"{summary.wall_seconds:.2f} s wall")
         for o in started:

@@ -17,11 +17,13 @@ from orchestrator.coupling import StepReport
 
 @dataclass
 class PortInfo:
-    """Name, description and unit of an FMU variable the master reads or sets."""
+    """Name, description, unit and FMI type of an FMU variable the master reads or sets (values are
+    float64 in every event; Booleans 0/1)."""
 
     name: str
     description: str
     unit: str
+    type: str = "Real"
 
 
 @dataclass
@@ -64,6 +66,8 @@ class RunSummary:
     log_path: str | None = None
     peak_outputs: dict[str, float] = field(default_factory=dict)
     nonconverged_steps: int = 0
+    terminated_by: str | None = None  # instance that ended the run early (fmi2Terminated), if any
+    end_ns: int | None = None  # simulation time reached
 
 
 class Observer:

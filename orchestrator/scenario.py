@@ -8,6 +8,7 @@ integer nanoseconds here and nowhere else.
 from __future__ import annotations
 
 import difflib
+import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,9 +25,11 @@ T0_MODES = ("wallclock", "zero")
 SECTIONS = {"simulation", "coupling", "fmus", "connections", "log"}
 SIMULATION_KEYS = {"start_time", "stop_time", "step"}
 FMU_KEYS = {"fmu", "parameters"}
+CONNECTION_KEYS = {"from", "to", "tolerance"}
 LOG_KEYS = {"enabled", "path", "t0", "iterations", "flush_every_steps"}
 COUPLING_DEFAULTS: dict[str, Any] = {
-    "algorithm": "implicit", "acceleration": "iqn-ils", "relaxation": 0.5, "abs_tol": 1.0, "rel_tol": 1e-6,
+    "algorithm": "implicit", "acceleration": "iqn-ils", "relaxation": 0.5, "nominal_tol": 1e-5, "abs_tol": None,
+    "rel_tol": 1e-6,
     "max_iterations": 30, "on_nonconvergence": "error", "order": None, "predictor": "linear", "iqn_reuse": 8,
 }
 NS_PER_S = 1_000_000_000
@@ -50,10 +53,15 @@ class FmuEntry:
 
 @dataclass
 class CouplingConfig:
+    """Coupling settings. A cut variable converges when |residual| <= tol_abs + rel_tol |value|, where
+    tol_abs is the connection's own ``tolerance``, else ``abs_tol`` if set (in the variable's unit), else
+    ``nominal_tol`` times the variable's nominal (modelDescription.xml; 1 when it declares none)."""
+
     algorithm: str
     acceleration: str
     relaxation: float
-    abs_tol: float
+    nominal_tol: float
+    abs_tol: float | None
     rel_tol: float
     max_iterations: int
     on_nonconvergence: str
@@ -73,7 +81,7 @@ class LogConfig:
 
 @dataclass
 class Scenario:
-    """A validated scenario; ``connections`` are (from, to) pattern pairs as written."""
+    """A validated scenario; ``connections`` are (from, to, tolerance or None) as written, with patterns."""
 
     name: str
     file: Path | None
@@ -81,7 +89,7 @@ class Scenario:
     stop_ns: int
     step_ns: int
     fmus: dict[str, FmuEntry]
-    connections: list[tuple[str, str]]
+    connections: list[tuple[str, str, float | None]]
     coupling: CouplingConfig
     log: LogConfig
     text: str = ""
@@ -191,14 +199,18 @@ def parse_scenario(data: dict, file: Path, text: str = "") -> Scenario:
                        ("on_nonconvergence", NONCONVERGENCE_POLICIES)):
         if coupling_data[key] not in valid:
             problems.append(f"{where}: coupling.{key} = {coupling_data[key]!r} is not one of {', '.join(valid)}")
-    for key in ("relaxation", "abs_tol", "rel_tol"):
+    for key in ("relaxation", "nominal_tol", "abs_tol", "rel_tol"):
         v = coupling_data[key]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or v < 0 or (key == "relaxation" and not 0 < v <= 1):
-            expect = "a number in (0, 1]" if key == "relaxation" else "a non-negative number"
+        if key == "abs_tol" and v is None:
+            continue
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 \
+                or (key == "relaxation" and not 0 < v <= 1):
+            expect = "a number in (0, 1]" if key == "relaxation" else "a finite non-negative number"
             problems.append(f"{where}: coupling.{key} must be {expect}, got {v!r}")
-    if isinstance(coupling_data["abs_tol"], (int, float)) and isinstance(coupling_data["rel_tol"], (int, float)) \
-            and coupling_data["abs_tol"] == 0 and coupling_data["rel_tol"] == 0:
-        problems.append(f"{where}: coupling.abs_tol and coupling.rel_tol cannot both be 0")
+    absolute = coupling_data["nominal_tol"] if coupling_data["abs_tol"] is None else coupling_data["abs_tol"]
+    if absolute == 0 and coupling_data["rel_tol"] == 0:
+        problems.append(f"{where}: coupling.rel_tol and the absolute tolerance (coupling.nominal_tol, or abs_tol "
+                        "where set) cannot both be 0")
     for key in ("max_iterations", "iqn_reuse"):
         v = coupling_data[key]
         if isinstance(v, bool) or not isinstance(v, int) or v < (1 if key == "max_iterations" else 0):
@@ -237,11 +249,17 @@ def parse_scenario(data: dict, file: Path, text: str = "") -> Scenario:
             if isinstance(pvalue, str) and pname.endswith("file") and pvalue and not Path(pvalue).is_absolute():
                 params[pname] = str((base / pvalue).resolve())
 
-    connections: list[tuple[str, str]] = []
+    connections: list[tuple[str, str, float | None]] = []
     for k, conn in enumerate(data.get("connections", [])):
-        if not isinstance(conn, dict) or set(conn) - {"from", "to"} or "from" not in conn or "to" not in conn:
-            problems.append(f"{where}: connections[{k}] must have exactly the keys 'from' and 'to'")
+        if not isinstance(conn, dict) or set(conn) - CONNECTION_KEYS or "from" not in conn or "to" not in conn:
+            problems.append(f"{where}: connections[{k}] must have the keys 'from' and 'to' (and optionally "
+                            "'tolerance', the absolute coupling tolerance of its source in the source's unit)")
             continue
+        tolerance = conn.get("tolerance")
+        if tolerance is not None and (isinstance(tolerance, bool) or not isinstance(tolerance, (int, float))
+                                      or not math.isfinite(tolerance) or tolerance <= 0):
+            problems.append(f"{where}: connections[{k}].tolerance must be a positive number, got {tolerance!r}")
+            tolerance = None
         targets = conn["to"] if isinstance(conn["to"], list) else [conn["to"]]
         for target in targets:
             for end, ref in (("from", conn["from"]), ("to", target)):
@@ -250,7 +268,7 @@ def parse_scenario(data: dict, file: Path, text: str = "") -> Scenario:
                     problems.append(f"{where}: connections[{k}].{end} = {ref!r} must read 'instance.variable'")
                 elif inst not in fmu_tables:
                     problems.append(f"{where}: connections[{k}].{end} = {ref!r}: unknown FMU instance '{inst}'{_suggest(inst, fmu_tables)}")
-            connections.append((conn["from"], target))
+            connections.append((conn["from"], target, tolerance))
 
     order = coupling_data["order"]
     if order is not None:
@@ -280,5 +298,6 @@ def parse_scenario(data: dict, file: Path, text: str = "") -> Scenario:
         raise ScenarioError(problems)
     coupling = CouplingConfig(**{k: coupling_data[k] for k in COUPLING_DEFAULTS})
     coupling.relaxation = float(coupling.relaxation)
+    coupling.abs_tol = None if coupling.abs_tol is None else float(coupling.abs_tol)
     return Scenario(name=file.stem, file=file, start_ns=start_ns, stop_ns=stop_ns, step_ns=step_ns, fmus=fmus,
                     connections=connections, coupling=coupling, log=log, text=text, data=data)

@@ -7,6 +7,11 @@ Lifecycle (enforced; a call out of order raises RuntimeError):
 ``do_step`` with ``set_inputs``/``get_outputs``/state calls -> ``close`` (terminate and
 freeInstance; idempotent, safe on every path). Any mock with the same methods serves the
 coupling algorithms.
+
+Ports are Real, Integer, Enumeration or Boolean variables; the master holds all of them as float64
+(Booleans 0/1) and converts at this boundary. A ``doStep`` that returns fmi2Discard is asked for
+``fmi2Terminated``: a termination the FMU requests ends the run (SimulationTerminated), anything else
+is an FmuError with the FMU's own messages.
 """
 from __future__ import annotations
 
@@ -14,15 +19,34 @@ import hashlib
 import shutil
 import sys
 import time
+import xml.etree.ElementTree as ET
 from ctypes import byref
 from pathlib import Path
 from typing import Protocol
 
 import numpy as np
 
-from orchestrator.errors import FmuError, ScenarioError
+from orchestrator.errors import FmuError, ScenarioError, SimulationTerminated
 
 FMI_STATUS = {0: "fmi2OK", 1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal", 5: "fmi2Pending"}
+FMI2_DISCARD = 2
+FMI2_ERROR = 3
+FMI2_TERMINATED = 3  # fmi2StatusKind fmi2Terminated
+PORT_TYPES = ("Real", "Integer", "Enumeration", "Boolean")  # what the master can connect and log
+
+
+def end_of_step_interpolation(model_description_xml: Path) -> tuple[str, str] | None:
+    """(parameter, value) that makes an FMU take end-of-step input values with interpolation, from its
+    railcosim vendor annotation (``<Tool name="railcosim"><InputInterpolation parameter=… endOfStep=…/>``),
+    or None when it has none (then inputs are held over the step, as FMI says)."""
+    try:
+        root = ET.parse(model_description_xml).getroot()
+    except (OSError, ET.ParseError):
+        return None
+    node = root.find("VendorAnnotations/Tool[@name='railcosim']/InputInterpolation")
+    if node is None or not node.get("parameter") or not node.get("endOfStep"):
+        return None
+    return node.get("parameter"), node.get("endOfStep")
 
 
 def demote_fmu_resource_paths() -> None:
@@ -73,20 +97,40 @@ class FmuSlave:
         self.variables = {v.name: v for v in md.modelVariables}
         self.sha256 = hashlib.sha256(self.path.read_bytes()).hexdigest()
         self._unzip_dir = fmpy.extract(str(self.path))
+        self.end_of_step_interpolation = end_of_step_interpolation(Path(self._unzip_dir) / "modelDescription.xml")
         self._fmu = None
         self._phase = "loaded"
         self.messages: list[str] = []
+        self.errors_logged = 0  # messages with status fmi2Error or fmi2Fatal so far
         self.seconds_inside = 0.0
-        self._in_vrs = self._out_vrs = None
+        self._inputs: list[tuple[str, np.ndarray, list[int]]] = []  # (type, positions, value references)
+        self._outputs: list[tuple[str, np.ndarray, list[int]]] = []
         self.input_names: list[str] = []
         self.output_names: list[str] = []
+        self.time = 0.0
 
     # ------------------------------------------------------------ set-up
+    def request_end_of_step_inputs(self) -> bool:
+        """Ask the FMU to take inputs as end-of-step values, interpolated (implicit coupling), if its vendor
+        annotation offers it and the scenario does not set that parameter itself; True if it does so now."""
+        if self.end_of_step_interpolation is None:
+            return False
+        parameter, value = self.end_of_step_interpolation
+        self.parameters.setdefault(parameter, value)
+        return self.parameters[parameter] == value
+
+    def _groups(self, names: list[str]) -> list[tuple[str, np.ndarray, list[int]]]:
+        groups: dict[str, list[int]] = {}
+        for k, n in enumerate(names):
+            kind = "Integer" if self.variables[n].type == "Enumeration" else self.variables[n].type
+            groups.setdefault(kind, []).append(k)
+        return [(kind, np.array(pos, dtype=int), [self.variables[names[k]].valueReference for k in pos])
+                for kind, pos in groups.items()]
+
     def select_ports(self, inputs: list[str], outputs: list[str]) -> None:
-        """The Real inputs the master sets and the outputs it reads, in this order."""
+        """The inputs the master sets and the outputs it reads (of PORT_TYPES), in this order."""
         self.input_names, self.output_names = list(inputs), list(outputs)
-        self._in_vrs = [self.variables[n].valueReference for n in inputs]
-        self._out_vrs = [self.variables[n].valueReference for n in outputs]
+        self._inputs, self._outputs = self._groups(self.input_names), self._groups(self.output_names)
 
     def _logger(self, component, instance_name, status, category, message):
         text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
@@ -94,6 +138,8 @@ class FmuSlave:
         target = self._instances.get(name, self)
         target.messages.append(f"[{FMI_STATUS.get(status, status)}] {text}")
         del target.messages[:-50]
+        if status >= FMI2_ERROR:
+            target.errors_logged += 1
 
     def _call(self, function: str, fn, *args, **kwargs):
         from fmpy.fmi1 import FMICallException
@@ -158,18 +204,50 @@ class FmuSlave:
     # ------------------------------------------------------------ exchange
     def set_inputs(self, values: np.ndarray) -> None:
         self._require("initialization", "stepping")
-        if self._in_vrs:
-            self._call("fmi2SetReal", self._fmu.setReal, self._in_vrs, list(map(float, values)))
+        for kind, pos, vrs in self._inputs:
+            v = values[pos]
+            if kind == "Real":
+                self._call("fmi2SetReal", self._fmu.setReal, vrs, v.tolist())
+            elif kind == "Integer":
+                self._call("fmi2SetInteger", self._fmu.setInteger, vrs, [int(round(x)) for x in v])
+            else:
+                self._call("fmi2SetBoolean", self._fmu.setBoolean, vrs, [bool(x) for x in v])
 
     def get_outputs(self) -> np.ndarray:
         self._require("initialization", "stepping")
-        if not self._out_vrs:
-            return np.zeros(0)
-        return np.array(self._call("fmi2GetReal", self._fmu.getReal, self._out_vrs))
+        out = np.empty(len(self.output_names))
+        for kind, pos, vrs in self._outputs:
+            getter = {"Real": self._fmu.getReal, "Integer": self._fmu.getInteger, "Boolean": self._fmu.getBoolean}[kind]
+            out[pos] = self._call(f"fmi2Get{kind}", getter, vrs)
+        return out
 
     def do_step(self, t: float, h: float, rollback_possible: bool) -> None:
+        """One communication step; a requested termination raises SimulationTerminated."""
+        from fmpy.fmi1 import FMICallException
+
         self._require("stepping")
-        self._call("fmi2DoStep", self._fmu.doStep, t, h, noSetFMUStatePriorToCurrentPoint=not rollback_possible)
+        t0 = time.perf_counter()
+        errors_before = self.errors_logged
+        try:
+            self._fmu.doStep(t, h, noSetFMUStatePriorToCurrentPoint=not rollback_possible)
+        except FMICallException as exc:
+            if exc.status != FMI2_DISCARD:
+                raise FmuError(self.name, "fmi2DoStep", FMI_STATUS.get(exc.status, str(exc.status)), self.messages,
+                               t) from None
+            try:
+                terminated = self._fmu.getBooleanStatus(FMI2_TERMINATED)
+            except Exception:
+                terminated = False  # the FMU cannot say: the discard is an error
+            if not terminated:
+                raise FmuError(self.name, "fmi2DoStep", "fmi2Discard (fmi2Terminated not set)", self.messages,
+                               t) from None
+            if self.errors_logged > errors_before:  # pythonfmu reports every failed step this way
+                raise FmuError(self.name, "fmi2DoStep", "fmi2Discard with an error logged", self.messages, t) from None
+            raise SimulationTerminated(self.name, t, self.messages) from None
+        except Exception as exc:
+            raise FmuError(self.name, "fmi2DoStep", f"failure ({exc})", self.messages, t) from None
+        finally:
+            self.seconds_inside += time.perf_counter() - t0
 
     def get_state(self):
         self._require("stepping")

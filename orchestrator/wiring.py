@@ -1,9 +1,10 @@
 """Connections resolved by name against each FMU's modelDescription.xml, checked once before the run.
 
 Patterns: ``instance.wheel[*].z`` pairs with ``instance.wheel[*].Fz`` index by index. Checks:
-instance and variable exist (close names suggested), source is an output, target an input,
-both Real, no input fed twice; parameters exist with a matching type. The master only works with
-the index arrays made here, never with value references.
+instance and variable exist (close names suggested), source is an output, target an input, both of
+the same connectable type (Real, Integer/Enumeration, Boolean), no input fed twice; parameters exist
+with a matching type. The master only works with the index arrays made here, never with value
+references. Every output of those types is read and logged, connected or not.
 """
 from __future__ import annotations
 
@@ -16,6 +17,8 @@ import numpy as np
 from orchestrator.errors import ScenarioError
 from orchestrator.scenario import Scenario
 
+CONNECTABLE = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean"}
+
 
 @dataclass
 class Wiring:
@@ -27,6 +30,8 @@ class Wiring:
     connections: list[tuple[str, str, str, str]]  # (source instance, output, target instance, input)
     offsets: dict[str, int]  # start of each instance's outputs in the global output vector
     gather: dict[str, np.ndarray]  # per instance: global output index feeding each input
+    nominal: np.ndarray | None = None  # per global output: its nominal magnitude (FMI default 1)
+    tolerance: dict[int, float] | None = None  # global output index -> absolute coupling tolerance set per connection
 
     @property
     def n_outputs(self) -> int:
@@ -85,7 +90,8 @@ def resolve_wiring(scenario: Scenario, model_descriptions: dict) -> Wiring:
 
     connections: list[tuple[str, str, str, str]] = []
     fed: dict[tuple[str, str], str] = {}
-    for k, (src_ref, dst_ref) in enumerate(scenario.connections):
+    tolerances: dict[tuple[str, str], float] = {}
+    for k, (src_ref, dst_ref, *tol) in enumerate(scenario.connections):
         src_inst, src_pat = src_ref.split(".", 1)
         dst_inst, dst_pat = dst_ref.split(".", 1)
         src_names, dst_names = _expand(src_pat, list(variables[src_inst])), _expand(dst_pat, list(variables[dst_inst]))
@@ -112,18 +118,21 @@ def resolve_wiring(scenario: Scenario, model_descriptions: dict) -> Wiring:
                 problems.append(f"{where}: {label}: source {src_inst}.{s} is an {sv.causality}, not an output")
             if dv.causality != "input":
                 problems.append(f"{where}: {label}: target {dst_inst}.{d} is an {dv.causality}, not an input")
-            if sv.type != "Real" or dv.type != "Real":
-                problems.append(f"{where}: {label}: {src_inst}.{s} ({sv.type}) -> {dst_inst}.{d} ({dv.type}): only Real connections are supported")
+            if sv.type not in CONNECTABLE or CONNECTABLE.get(sv.type) != CONNECTABLE.get(dv.type):
+                problems.append(f"{where}: {label}: {src_inst}.{s} ({sv.type}) -> {dst_inst}.{d} ({dv.type}): "
+                                "a connection joins two variables of one type: Real, Integer (or Enumeration) or Boolean")
             if (dst_inst, d) in fed:
                 problems.append(f"{where}: {label}: input {dst_inst}.{d} is already fed by {fed[(dst_inst, d)]}")
             fed[(dst_inst, d)] = f"{src_inst}.{s}"
             connections.append((src_inst, s, dst_inst, d))
+            if tol and tol[0] is not None:
+                tolerances[(src_inst, s)] = float(tol[0])
 
     order = scenario.coupling.order or list(scenario.fmus)
     if problems:
         raise ScenarioError(problems)
 
-    outputs = {name: [v for v, sv in variables[name].items() if sv.causality == "output" and sv.type == "Real"]
+    outputs = {name: [v for v, sv in variables[name].items() if sv.causality == "output" and sv.type in CONNECTABLE]
                for name in order}
     offsets, total = {}, 0
     for name in order:
@@ -134,5 +143,17 @@ def resolve_wiring(scenario: Scenario, model_descriptions: dict) -> Wiring:
     for src, out, dst, inp in connections:
         inputs[dst].append(inp)
         gather[dst].append(offsets[src] + outputs[src].index(out))
+    nominal = np.array([_nominal(variables[name][v]) for name in order for v in outputs[name]])
     return Wiring(order=order, inputs=inputs, outputs=outputs, connections=connections, offsets=offsets,
-                  gather={k: np.array(v, dtype=int) for k, v in gather.items()})
+                  gather={k: np.array(v, dtype=int) for k, v in gather.items()}, nominal=nominal,
+                  tolerance={offsets[i] + outputs[i].index(v): t for (i, v), t in tolerances.items()})
+
+
+def _nominal(var) -> float:
+    """|nominal| of a model variable, 1 where it declares none (the FMI default) or zero."""
+    value = getattr(var, "nominal", None)
+    try:
+        value = abs(float(value))
+    except (TypeError, ValueError):
+        return 1.0
+    return value if np.isfinite(value) and value > 0 else 1.0
