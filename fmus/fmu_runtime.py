@@ -5,18 +5,23 @@ importer; this class supplies the semantics):
 
 * ``__init__`` declares parameters, inputs and outputs with ``add_parameter``/``add_input``/
   ``add_output`` (value references follow declaration order; importers resolve names from
-  modelDescription.xml).
+  modelDescription.xml, which fmus/model_description.py writes from these declarations: units,
+  nominal values and each output's dependencies on the inputs, at communication points and in
+  initialization mode).
 * ``build_model()`` makes the FMI-free model from ``self.params`` (called lazily once the
   parameters are final, at the first output request in initialization mode or at exit).
-* ``initial_outputs(u)`` gives outputs in initialization mode from the current inputs (outputs may
-  depend on inputs there, so an importer can iterate the initial algebraic loop).
+* ``initial_outputs(u)`` gives outputs in initialization mode from the parameters and the current
+  inputs (recomputed at every get, so a master that follows the InitialUnknowns dependencies reaches
+  the static equilibrium in one pass, and one that iterates converges to it).
 * ``initialize(u)`` puts the model in its initial (static-equilibrium) state at exit from
   initialization mode and returns the outputs.
-* ``advance(t, h, u_start, u_end)`` integrates one communication step. Inputs set before
-  ``doStep(t, h)`` are the values at ``t + h``; the values at ``t`` are those accepted at the
-  previous step, kept in the FMU state. With the parameter ``input_interpolation = "linear"``
-  (default) the model sees inputs varying linearly across the step (second order in h), with
-  ``"hold"`` it sees the new values over the whole step (zero-order hold, first order).
+* ``advance(t, h, u_start, u_end)`` integrates one communication step. With the parameter
+  ``input_interpolation = "hold"`` (default, the FMI standard) the inputs set before ``doStep(t, h)``
+  are held over the step (u_start = u_end). With ``"linear"`` (what railcosim's implicit coupling
+  asks for through the vendor annotation) they are the values at ``t + h`` and the model sees them
+  vary linearly from those accepted at the previous step, kept in the FMU state (second order in h).
+* ``current_outputs(u)``: models with direct feedthrough recompute their outputs when inputs are set
+  at a communication point (a get after a set, without doStep).
 
 No Python exception ever leaves an FMI entry point: pythonfmu 0.7.0's C++ error path for an
 exception raised into it corrupts the heap (a segmentation fault in a later garbage collection, in
