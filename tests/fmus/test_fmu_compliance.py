@@ -103,3 +103,43 @@ def test_built_fmus_are_up_to_date_and_ship_their_imports(built_fmus):
         shipped = {p.name for p in shipped_sources(spec.script)}
         assert "fmu_runtime.py" in shipped
     assert "hertz.py" in {p.name for p in shipped_sources(FMU_SPECS["hertz"].script)}
+
+
+def test_rebuilds_are_byte_identical_with_a_stable_content_guid(built_fmus, tmp_path, monkeypatch):
+    """Identical sources give identical .fmu bytes and GUID (fixed zip timestamps and order, no build time,
+    a GUID digested from the content), as issue 10 asks of FMUs exchanged with other tools."""
+    import fmus.build as build
+
+    monkeypatch.setattr(build, "BUILD_DIR", tmp_path)
+    first = build.build_fmu(FMU_SPECS["hertz"]).read_bytes()
+    second = build.build_fmu(FMU_SPECS["hertz"]).read_bytes()
+    assert first == second == built_fmus["hertz"].read_bytes()
+    guids = {fmpy.read_model_description(str(p)).guid for p in built_fmus.values()}
+    assert len(guids) == len(built_fmus)
+    with zipfile.ZipFile(tmp_path / "hertz.fmu") as z:
+        assert {i.date_time for i in z.infolist()} == {build.ZIP_DATE}
+
+
+def test_shipped_sources_live_under_a_private_package(built_fmus):
+    """No FMU ships a top-level fmus/ or contact_model/ package that would shadow the installed ones."""
+    for path in built_fmus.values():
+        with zipfile.ZipFile(path) as z:
+            names = z.namelist()
+            slave = z.read("resources/slavemodule.txt").decode()
+        tops = {n.split("/")[1] for n in names if n.startswith("resources/") and n.count("/") >= 2}
+        assert not tops & {"fmus", "contact_model"}
+        assert any(t.startswith("railcosim_") for t in tops) and f"resources/{slave}.py" in names
+
+
+def test_fmu_state_serializes_and_restores_bit_identically(built_fmus):
+    md, fmu, ins, outs = _open(built_fmus["hertz"], "serialize")
+    try:
+        _drive(fmu, ins, outs, 0.0, 5)
+        blob = fmu.serializeFMUstate(fmu.getFMUState())
+        first = _drive(fmu, ins, outs, 5e-4, 5)
+        fmu.setFMUState(fmu.deSerializeFMUstate(blob))
+        assert np.array_equal(first, _drive(fmu, ins, outs, 5e-4, 5))
+        assert md.coSimulation.canSerializeFMUstate
+    finally:
+        fmu.terminate()
+        fmu.freeInstance()

@@ -73,3 +73,12 @@ def test_implicit_coupling_refuses_a_stateless_fmu(c_track_fmu, short_scenario, 
     scenario = short_scenario(track=str(c_track_fmu))
     with pytest.raises(ScenarioError, match="'track' cannot .*canGetAndSetFMUstate"):
         run_scenario(scenario, [MemoryObserver()])
+
+
+def test_validate_refuses_what_run_refuses(c_track_fmu, tmp_path, built_fmus):
+    """`validate` prepares the run as `run` does: the implicit scheme's need for FMU state is checked there."""
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "validate", "--track", str(c_track_fmu)],
+                          capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 2 and "canGetAndSetFMUstate" in proc.stderr and "Traceback" not in proc.stderr
