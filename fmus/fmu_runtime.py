@@ -39,6 +39,7 @@ import os
 import pickle
 import re
 import sys
+import time
 from abc import abstractmethod
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable
@@ -53,6 +54,10 @@ from pythonfmu.enums import Fmi2Status
 # in use: the heap corruption seen at interpreter exit. Every instantiation adds one reference here
 # to balance it; the dicts live until the interpreter ends, as module dicts do anyway.
 _BALANCING_REFERENCES: list[dict] = []
+
+# Seconds each FMU instance spent in its model (outputs, advance), by instance name: the "model work" of
+# benchmarks/overhead.py, which finds this dict in every loaded copy of this module (each FMU has its own).
+MODEL_SECONDS: dict[str, float] = {}
 
 INTERPOLATION_MODES = ("hold", "linear")
 _UNIT_PREFIX = re.compile(r"^\[([^\]]*)\]\s*(.*)$", re.S)
@@ -134,6 +139,9 @@ class RailcosimSlave(Fmi2Slave):
         self.u = np.zeros(0)
         self.u_prev = np.zeros(0)
         self.y = np.zeros(0)
+        self._input_at: dict[int, int] = {}  # value reference -> index in u
+        self._output_at: dict[int, int] = {}  # value reference -> index in y
+        self._gathers: dict[tuple[int, ...], tuple[str, np.ndarray] | None] = {}
         self.time = 0.0
         self.model = None
         self._initializing = True
@@ -180,6 +188,7 @@ class RailcosimSlave(Fmi2Slave):
 
         self.register_variable(Real(name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
                                     description=text, getter=lambda: self.u[j], setter=setter))
+        self._input_at[len(self.vars) - 1] = j
 
     def add_output(self, name: str, description: str, step_dependencies: Iterable[str] = (),
                    initial_dependencies: Iterable[str] = (), nominal: float | None = None) -> None:
@@ -194,6 +203,7 @@ class RailcosimSlave(Fmi2Slave):
                                            initial_dependencies=tuple(initial_dependencies))
         self.register_variable(Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
                                     initial=Fmi2Initial.calculated, description=text, getter=lambda: self.y[j]))
+        self._output_at[len(self.vars) - 1] = j
 
     def add_wheel_inputs(self, table, body: str = "wheel") -> None:
         """Inputs ``body[i].key`` for every wheel i from rows (key, start, description with {i}[, nominal])."""
@@ -239,6 +249,9 @@ class RailcosimSlave(Fmi2Slave):
         self._failure = f"{type(self).__name__}.{where}: {type(exc).__name__}: {exc}"
         self.log(self._failure, Fmi2Status.error)
 
+    def _count_model_time(self, t0: float) -> None:
+        MODEL_SECONDS[self.instance_name] = MODEL_SECONDS.get(self.instance_name, 0.0) + time.perf_counter() - t0
+
     def _model(self):
         if self.model is None:
             mode = self.params["input_interpolation"]
@@ -248,18 +261,58 @@ class RailcosimSlave(Fmi2Slave):
                 self.model = self.build_model()
         return self.model
 
+    def _gather(self, vrs) -> tuple[str, np.ndarray] | None:
+        """('u' or 'y', indices) when every value reference is an input, or every one an output; else None."""
+        key = tuple(vrs)
+        if key not in self._gathers:
+            for kind, table in (("y", self._output_at), ("u", self._input_at)):
+                if all(vr in table for vr in key):
+                    self._gathers[key] = (kind, np.array([table[vr] for vr in key], dtype=int))
+                    break
+            else:
+                self._gathers[key] = None
+        return self._gathers[key]
+
+    def _per_variable(self, vrs, values=None):
+        """pythonfmu's per-variable path (parameters, mixed lists); a bad reference is logged, never raised
+        (an exception raised into pythonfmu corrupts the heap): NaN is returned for it, a set is ignored."""
+        out = []
+        for k, vr in enumerate(vrs):
+            var = self.vars.get(vr)
+            if not isinstance(var, Real):
+                self.log(f"value reference {vr} is not a Real variable of this FMU", Fmi2Status.error)
+                out.append(float("nan"))
+            elif values is None:
+                out.append(float(var.getter()))
+            elif var.setter is not None:
+                var.setter(values[k])
+        return out
+
+    def set_real(self, vrs, values):
+        where = self._gather(vrs)
+        if where is not None and where[0] == "u":
+            self.u[where[1]] = values
+            self._inputs_changed = True
+        else:
+            self._per_variable(vrs, values)
+
     def get_real(self, vrs):
         if self._failure is None and self._output_names and (self._initializing or self._inputs_changed):
             try:
                 self._model()
+                t0 = time.perf_counter()
                 if self._initializing:
                     self.y = np.asarray(self.initial_outputs(self.u.copy()), dtype=float)
                 elif self.has_feedthrough:
                     self.y = np.asarray(self.current_outputs(self.u.copy()), dtype=float)
+                self._count_model_time(t0)
                 self._inputs_changed = False
             except Exception as exc:
                 self._fail("outputs", exc)
-        return super().get_real(vrs)
+        where = self._gather(vrs)
+        if where is None:
+            return self._per_variable(vrs)
+        return (self.y if where[0] == "y" else self.u)[where[1]].tolist()
 
     def setup_experiment(self, start_time, stop_time, tolerance):
         self.time = float(start_time)
@@ -283,7 +336,9 @@ class RailcosimSlave(Fmi2Slave):
         u_end = self.u.copy()
         u_start = self.u_prev if self.params["input_interpolation"] == "linear" else u_end
         try:
+            t0 = time.perf_counter()
             self.y = np.asarray(self.advance(current_time, step_size, u_start, u_end), dtype=float)
+            self._count_model_time(t0)
         except Exception as exc:
             self._fail(f"do_step at t={current_time:.9g} s", exc)
             return False

@@ -15,6 +15,7 @@ is an FmuError with the FMU's own messages.
 """
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import shutil
 import sys
@@ -62,6 +63,25 @@ def demote_fmu_resource_paths() -> None:
         sys.path.append(entry)
 
 
+class _PortGroup:
+    """Ports of one FMI type: their positions in the master's vector, value references, and a C buffer."""
+
+    CTYPES = {"Real": (ctypes.c_double, np.float64), "Integer": (ctypes.c_int, np.int32),
+              "Boolean": (ctypes.c_int, np.int32)}
+
+    def __init__(self, kind: str, positions: np.ndarray, vrs: list[int]):
+        ctype, dtype = self.CTYPES[kind]
+        self.kind, self.positions, self.n = kind, positions, len(vrs)
+        self.vrs = (ctypes.c_uint * self.n)(*vrs)
+        self.buffer = np.zeros(self.n, dtype=dtype)
+        self.pointer = self.buffer.ctypes.data_as(ctypes.POINTER(ctype))
+
+    def store(self, values: np.ndarray) -> None:
+        """Master values (float64) into the buffer: Integers rounded, Booleans 0/1."""
+        v = values[self.positions]
+        self.buffer[:] = v if self.kind == "Real" else (np.rint(v) if self.kind == "Integer" else v != 0)
+
+
 class CoSimSlave(Protocol):
     """What the coupling algorithms need of a slave (FMU or mock)."""
 
@@ -103,8 +123,8 @@ class FmuSlave:
         self.messages: list[str] = []
         self.errors_logged = 0  # messages with status fmi2Error or fmi2Fatal so far
         self.seconds_inside = 0.0
-        self._inputs: list[tuple[str, np.ndarray, list[int]]] = []  # (type, positions, value references)
-        self._outputs: list[tuple[str, np.ndarray, list[int]]] = []
+        self._inputs: list[_PortGroup] = []
+        self._outputs: list[_PortGroup] = []
         self.input_names: list[str] = []
         self.output_names: list[str] = []
         self.time = 0.0
@@ -119,18 +139,19 @@ class FmuSlave:
         self.parameters.setdefault(parameter, value)
         return self.parameters[parameter] == value
 
-    def _groups(self, names: list[str]) -> list[tuple[str, np.ndarray, list[int]]]:
+    def _groups(self, names: list[str]) -> list[_PortGroup]:
         groups: dict[str, list[int]] = {}
         for k, n in enumerate(names):
             kind = "Integer" if self.variables[n].type == "Enumeration" else self.variables[n].type
             groups.setdefault(kind, []).append(k)
-        return [(kind, np.array(pos, dtype=int), [self.variables[names[k]].valueReference for k in pos])
+        return [_PortGroup(kind, np.array(pos, dtype=int), [self.variables[names[k]].valueReference for k in pos])
                 for kind, pos in groups.items()]
 
     def select_ports(self, inputs: list[str], outputs: list[str]) -> None:
         """The inputs the master sets and the outputs it reads (of PORT_TYPES), in this order."""
         self.input_names, self.output_names = list(inputs), list(outputs)
         self._inputs, self._outputs = self._groups(self.input_names), self._groups(self.output_names)
+        self._output_buffer = np.empty(len(self.output_names))
 
     def _logger(self, component, instance_name, status, category, message):
         text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
@@ -202,23 +223,29 @@ class FmuSlave:
             raise RuntimeError(f"{self.name}: call not allowed in phase {self._phase} (needs {' or '.join(phases)})")
 
     # ------------------------------------------------------------ exchange
+    def _raw(self, group: _PortGroup, setter: bool) -> None:
+        """One fmi2Get*/fmi2Set* call on the group's preallocated buffers, straight through the FMU's C
+        function (fmpy's per-call wrapper and list conversions cost more than the call itself)."""
+        function = f"fmi2{'Set' if setter else 'Get'}{group.kind}"
+        t0 = time.perf_counter()
+        status = self._fmu._functions[function](self._fmu.component, group.vrs, group.n, group.pointer)
+        self.seconds_inside += time.perf_counter() - t0
+        if status > 1:
+            raise FmuError(self.name, function, FMI_STATUS.get(status, str(status)), self.messages, self.time)
+
     def set_inputs(self, values: np.ndarray) -> None:
         self._require("initialization", "stepping")
-        for kind, pos, vrs in self._inputs:
-            v = values[pos]
-            if kind == "Real":
-                self._call("fmi2SetReal", self._fmu.setReal, vrs, v.tolist())
-            elif kind == "Integer":
-                self._call("fmi2SetInteger", self._fmu.setInteger, vrs, [int(round(x)) for x in v])
-            else:
-                self._call("fmi2SetBoolean", self._fmu.setBoolean, vrs, [bool(x) for x in v])
+        for group in self._inputs:
+            group.store(values)
+            self._raw(group, setter=True)
 
     def get_outputs(self) -> np.ndarray:
+        """The outputs, in select_ports order (a new array each call)."""
         self._require("initialization", "stepping")
         out = np.empty(len(self.output_names))
-        for kind, pos, vrs in self._outputs:
-            getter = {"Real": self._fmu.getReal, "Integer": self._fmu.getInteger, "Boolean": self._fmu.getBoolean}[kind]
-            out[pos] = self._call(f"fmi2Get{kind}", getter, vrs)
+        for group in self._outputs:
+            self._raw(group, setter=False)
+            out[group.positions] = group.buffer
         return out
 
     def do_step(self, t: float, h: float, rollback_possible: bool) -> None:
@@ -230,6 +257,7 @@ class FmuSlave:
         errors_before = self.errors_logged
         try:
             self._fmu.doStep(t, h, noSetFMUStatePriorToCurrentPoint=not rollback_possible)
+            self.time = t + h
         except FMICallException as exc:
             if exc.status != FMI2_DISCARD:
                 raise FmuError(self.name, "fmi2DoStep", FMI_STATUS.get(exc.status, str(exc.status)), self.messages,

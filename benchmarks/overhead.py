@@ -1,0 +1,164 @@
+"""Where the wall time of a run goes: model work, FMI layers, master, observers (issue 15).
+
+For the default scenario (or SCENARIO) the stepping phase of a run (from the initial point to the last
+step) is split into
+
+* model work: time inside each model's outputs/advance, measured inside the FMU
+  (fmus.fmu_runtime.MODEL_SECONDS of every FMU's own copy of that module; 0 for revisions before it);
+* FMI layers: time inside FMI calls as the master measures them (FmuSlave.seconds_inside) minus the
+  model work: fmpy's wrappers, ctypes, pythonfmu's C++ and Python layers, the adapter's bookkeeping;
+* observers: time inside observer events (progress, MCAP, scene), measured around each call;
+* master: the rest (coupling, acceleration, state save/restore bookkeeping, interpolation on the
+  master's side, the stepping loop).
+
+Set-up (FMU extraction, instantiation, model builds) is reported apart. Each configuration runs in a
+fresh interpreter, configurations alternate (A B A B ...), and medians of --runs runs are printed.
+--compare REV also measures a git revision (its own worktree and FMU build) side by side.
+
+    python benchmarks/overhead.py [SCENARIO] [--runs 5] [--stop-time 0.3] [--compare REV] [--log]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+MEASURE = r"""
+import json, sys, time
+from orchestrator.execution import run_scenario
+from orchestrator.observers import Observer
+from orchestrator.scenario import load_scenario
+
+scenario_path, stop, with_log, out = sys.argv[1] or None, float(sys.argv[2]), sys.argv[3] == "1", sys.argv[4]
+overrides = [] if with_log else ["log.enabled=false"]
+scenario = load_scenario(scenario_path, overrides=overrides, stop_time=stop, out=out if with_log else None)
+
+
+class Timed(Observer):
+    # wraps an observer and adds up the time spent in its events
+    def __init__(self, inner):
+        self.inner, self.seconds = inner, 0.0
+    def _t(self, name, *a):
+        t0 = time.perf_counter()
+        getattr(self.inner, name)(*a)
+        self.seconds += time.perf_counter() - t0
+    def on_start(self, info): self._t("on_start", info)
+    def on_step(self, t, v, r): self._t("on_step", t, v, r)
+    def on_iteration(self, *a): self._t("on_iteration", *a)
+    def on_log(self, *a): self._t("on_log", *a)
+    def on_end(self, s): self._t("on_end", s)
+    def close(self): self._t("close")
+
+
+class Phases(Observer):
+    def on_step(self, t, v, r):
+        if r is None:
+            self.start = time.perf_counter()
+    def on_end(self, s):
+        self.end = time.perf_counter()
+
+
+observers = []
+if with_log:
+    from pathlib import Path
+    from orchestrator.mcap_log import McapObserver
+    from railway.scene import scene_observers
+    mcap = McapObserver(Path(out), scenario.log.flush_every_steps, scenario.log.iterations)
+    observers = [Timed(mcap)] + [Timed(o) for o in scene_observers(mcap, scenario)]
+phases = Phases()
+import orchestrator.slave as slave_module
+inside = {}  # instance -> seconds inside FMI calls, read when the master closes it
+original_close = slave_module.FmuSlave.close
+def close(self):
+    inside[self.name] = self.seconds_inside
+    original_close(self)
+slave_module.FmuSlave.close = close
+t_wall = time.perf_counter()
+summary = run_scenario(scenario, [phases, *observers])
+wall = time.perf_counter() - t_wall
+model = 0.0
+for name, module in list(sys.modules.items()):
+    if name.endswith("fmus.fmu_runtime") and hasattr(module, "MODEL_SECONDS"):
+        model += sum(module.MODEL_SECONDS.values())
+print(json.dumps({"wall": wall, "stepping": phases.end - phases.start, "inside": sum(inside.values()),
+                  "model": model, "observers": sum(o.seconds for o in observers), "steps": summary.steps,
+                  "iterations": summary.total_iterations}))
+"""
+
+
+def measure(tree: Path, scenario: str, stop: float, with_log: bool) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(tree), OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
+    with tempfile.TemporaryDirectory() as tmp:
+        proc = subprocess.run([sys.executable, "-c", MEASURE, scenario, str(stop), "1" if with_log else "0",
+                               str(Path(tmp) / "run.mcap")], capture_output=True, text=True, env=env, cwd=tmp)
+    if proc.returncode != 0:
+        raise SystemExit(f"measurement in {tree} failed:\n{proc.stderr[-3000:]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def split(m: dict) -> dict:
+    """Seconds of the stepping phase by part (set-up apart)."""
+    fmi = m["inside"] - m["model"]
+    master = m["stepping"] - m["inside"] - m["observers"]
+    return {"model": m["model"], "fmi": fmi, "master": master, "observers": m["observers"],
+            "stepping": m["stepping"], "setup": m["wall"] - m["stepping"], "wall": m["wall"]}
+
+
+def table(label: str, rows: list[dict]) -> None:
+    parts = [split(r) for r in rows]
+    med = {k: statistics.median(p[k] for p in parts) for k in parts[0]}
+    s = med["stepping"]
+    print(f"\n{label}: medians of {len(rows)} runs, {rows[0]['steps']} steps, "
+          f"{statistics.median(r['iterations'] for r in rows) / rows[0]['steps']:.2f} iterations/step")
+    print(f"{'part':<12} {'seconds':>9} {'share of stepping':>18}")
+    for key in ("model", "fmi", "master", "observers"):
+        print(f"{key:<12} {med[key]:>9.3f} {100 * med[key] / s:>17.1f}%")
+    print(f"{'stepping':<12} {s:>9.3f}\n{'set-up':<12} {med['setup']:>9.3f}\n{'wall':<12} {med['wall']:>9.3f}")
+    print(f"master + FMI layers: {100 * (med['master'] + med['fmi']) / s:.1f}% of stepping, "
+          f"{100 * (med['master'] + med['fmi']) / med['wall']:.1f}% of wall")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("scenario", nargs="?", default="")
+    p.add_argument("--runs", type=int, default=5)
+    p.add_argument("--stop-time", type=float, default=0.3)
+    p.add_argument("--compare", metavar="REV", help="also measure this git revision, alternating with the tree")
+    p.add_argument("--log", action="store_true", help="also measure with the MCAP log and scene on")
+    args = p.parse_args()
+    trees = {"this tree": REPO}
+    worktree = None
+    if args.compare:
+        worktree = Path(tempfile.mkdtemp(prefix="railcosim_bench_")) / "tree"
+        subprocess.run(["git", "-C", str(REPO), "worktree", "add", "--detach", str(worktree), args.compare],
+                       check=True, capture_output=True)
+        trees = {f"revision {args.compare}": worktree, **trees}
+    try:
+        configs = [(label, tree, log) for label, tree in trees.items() for log in ((False, True) if args.log else (False,))]
+        for label, tree, log in configs:  # warm-up: builds the FMUs of each tree
+            measure(tree, args.scenario, 0.002, log)
+        results = {c: [] for c in configs}
+        for _ in range(args.runs):
+            for c in configs:
+                results[c].append(measure(c[1], args.scenario, args.stop_time, c[2]))
+        for (label, _, log), rows in results.items():
+            table(f"{label}, {'with' if log else 'without'} MCAP log", rows)
+        if args.log:
+            for label in trees:
+                off = statistics.median(r["wall"] for r in results[(label, trees[label], False)])
+                on = statistics.median(r["wall"] for r in results[(label, trees[label], True)])
+                print(f"{label}: logging adds {100 * (on - off) / off:.1f}% to the wall time ({off:.2f} s -> {on:.2f} s)")
+    finally:
+        if worktree is not None:
+            subprocess.run(["git", "-C", str(REPO), "worktree", "remove", "--force", str(worktree)], capture_output=True)
+
+
+if __name__ == "__main__":
+    main()
