@@ -9,7 +9,9 @@ freeInstance; idempotent, safe on every path). Any mock with the same methods se
 coupling algorithms.
 
 Ports are Real, Integer, Enumeration or Boolean variables; the master holds all of them as float64
-(Booleans 0/1) and converts at this boundary. A ``doStep`` that returns fmi2Discard is asked for
+(Booleans 0/1) and converts at this boundary. The per-step calls (get/set, doStep, FMU state) go
+straight to the FMU's C functions on preallocated buffers, their status checked here; fmpy serves the
+rest (loading, instantiation, setup). A ``doStep`` that returns fmi2Discard is asked for
 ``fmi2Terminated``: a termination the FMU requests ends the run (SimulationTerminated), anything else
 is an FmuError with the FMU's own messages.
 """
@@ -72,6 +74,7 @@ class _PortGroup:
     def __init__(self, kind: str, positions: np.ndarray, vrs: list[int]):
         ctype, dtype = self.CTYPES[kind]
         self.kind, self.positions, self.n = kind, positions, len(vrs)
+        self.getter, self.setter = f"fmi2Get{kind}", f"fmi2Set{kind}"
         self.vrs = (ctypes.c_uint * self.n)(*vrs)
         self.buffer = np.zeros(self.n, dtype=dtype)
         self.pointer = self.buffer.ctypes.data_as(ctypes.POINTER(ctype))
@@ -226,12 +229,8 @@ class FmuSlave:
     def _raw(self, group: _PortGroup, setter: bool) -> None:
         """One fmi2Get*/fmi2Set* call on the group's preallocated buffers, straight through the FMU's C
         function (fmpy's per-call wrapper and list conversions cost more than the call itself)."""
-        function = f"fmi2{'Set' if setter else 'Get'}{group.kind}"
-        t0 = time.perf_counter()
-        status = self._fmu._functions[function](self._fmu.component, group.vrs, group.n, group.pointer)
-        self.seconds_inside += time.perf_counter() - t0
-        if status > 1:
-            raise FmuError(self.name, function, FMI_STATUS.get(status, str(status)), self.messages, self.time)
+        function = group.setter if setter else group.getter
+        self._check(function, self._c(function, group.vrs, group.n, group.pointer), self.time)
 
     def set_inputs(self, values: np.ndarray) -> None:
         self._require("initialization", "stepping")
@@ -248,44 +247,46 @@ class FmuSlave:
             out[group.positions] = group.buffer
         return out
 
-    def do_step(self, t: float, h: float, rollback_possible: bool) -> None:
-        """One communication step; a requested termination raises SimulationTerminated."""
-        from fmpy.fmi1 import FMICallException
-
-        self._require("stepping")
+    def _c(self, function: str, *args) -> int:
+        """Call the FMU's C function directly (timed); returns its status."""
         t0 = time.perf_counter()
-        errors_before = self.errors_logged
         try:
-            self._fmu.doStep(t, h, noSetFMUStatePriorToCurrentPoint=not rollback_possible)
-            self.time = t + h
-        except FMICallException as exc:
-            if exc.status != FMI2_DISCARD:
-                raise FmuError(self.name, "fmi2DoStep", FMI_STATUS.get(exc.status, str(exc.status)), self.messages,
-                               t) from None
-            try:
-                terminated = self._fmu.getBooleanStatus(FMI2_TERMINATED)
-            except Exception:
-                terminated = False  # the FMU cannot say: the discard is an error
-            if not terminated:
-                raise FmuError(self.name, "fmi2DoStep", "fmi2Discard (fmi2Terminated not set)", self.messages,
-                               t) from None
-            if self.errors_logged > errors_before:  # pythonfmu reports every failed step this way
-                raise FmuError(self.name, "fmi2DoStep", "fmi2Discard with an error logged", self.messages, t) from None
-            raise SimulationTerminated(self.name, t, self.messages) from None
-        except Exception as exc:
-            raise FmuError(self.name, "fmi2DoStep", f"failure ({exc})", self.messages, t) from None
+            return self._fmu._functions[function](self._fmu.component, *args)
         finally:
             self.seconds_inside += time.perf_counter() - t0
 
+    def _check(self, function: str, status: int, t: float | None = None) -> None:
+        if status > 1:
+            raise FmuError(self.name, function, FMI_STATUS.get(status, str(status)), self.messages, t)
+
+    def do_step(self, t: float, h: float, rollback_possible: bool) -> None:
+        """One communication step; a requested termination raises SimulationTerminated."""
+        self._require("stepping")
+        errors_before = self.errors_logged
+        status = self._c("fmi2DoStep", t, h, 0 if rollback_possible else 1)
+        if status <= 1:
+            self.time = t + h
+            return
+        if status != FMI2_DISCARD:
+            self._check("fmi2DoStep", status, t)
+        terminated = ctypes.c_int(0)
+        if self._c("fmi2GetBooleanStatus", FMI2_TERMINATED, ctypes.byref(terminated)) > 1 or not terminated.value:
+            raise FmuError(self.name, "fmi2DoStep", "fmi2Discard (fmi2Terminated not set)", self.messages, t)
+        if self.errors_logged > errors_before:  # pythonfmu reports every failed step this way
+            raise FmuError(self.name, "fmi2DoStep", "fmi2Discard with an error logged", self.messages, t)
+        raise SimulationTerminated(self.name, t, self.messages)
+
     def get_state(self):
         self._require("stepping")
-        return self._call("fmi2GetFMUstate", self._fmu.getFMUState)
+        state = ctypes.c_void_p()
+        self._check("fmi2GetFMUstate", self._c("fmi2GetFMUstate", ctypes.byref(state)), self.time)
+        return state
 
     def set_state(self, state) -> None:
-        self._call("fmi2SetFMUstate", self._fmu.setFMUState, state)
+        self._check("fmi2SetFMUstate", self._c("fmi2SetFMUstate", state), self.time)
 
     def free_state(self, state) -> None:
-        self._call("fmi2FreeFMUstate", self._fmu.freeFMUState, state)
+        self._check("fmi2FreeFMUstate", self._c("fmi2FreeFMUstate", ctypes.byref(state)), self.time)
 
     # ------------------------------------------------------------ tear-down
     def close(self) -> None:
