@@ -5,18 +5,23 @@ importer; this class supplies the semantics):
 
 * ``__init__`` declares parameters, inputs and outputs with ``add_parameter``/``add_input``/
   ``add_output`` (value references follow declaration order; importers resolve names from
-  modelDescription.xml).
+  modelDescription.xml, which fmus/model_description.py writes from these declarations: units,
+  nominal values and each output's dependencies on the inputs, at communication points and in
+  initialization mode).
 * ``build_model()`` makes the FMI-free model from ``self.params`` (called lazily once the
   parameters are final, at the first output request in initialization mode or at exit).
-* ``initial_outputs(u)`` gives outputs in initialization mode from the current inputs (outputs may
-  depend on inputs there, so an importer can iterate the initial algebraic loop).
+* ``initial_outputs(u)`` gives outputs in initialization mode from the parameters and the current
+  inputs (recomputed at every get, so a master that follows the InitialUnknowns dependencies reaches
+  the static equilibrium in one pass, and one that iterates converges to it).
 * ``initialize(u)`` puts the model in its initial (static-equilibrium) state at exit from
   initialization mode and returns the outputs.
-* ``advance(t, h, u_start, u_end)`` integrates one communication step. Inputs set before
-  ``doStep(t, h)`` are the values at ``t + h``; the values at ``t`` are those accepted at the
-  previous step, kept in the FMU state. With the parameter ``input_interpolation = "linear"``
-  (default) the model sees inputs varying linearly across the step (second order in h), with
-  ``"hold"`` it sees the new values over the whole step (zero-order hold, first order).
+* ``advance(t, h, u_start, u_end)`` integrates one communication step. With the parameter
+  ``input_interpolation = "hold"`` (default, the FMI standard) the inputs set before ``doStep(t, h)``
+  are held over the step (u_start = u_end). With ``"linear"`` (what railcosim's implicit coupling
+  asks for through the vendor annotation) they are the values at ``t + h`` and the model sees them
+  vary linearly from those accepted at the previous step, kept in the FMU state (second order in h).
+* ``current_outputs(u)``: models with direct feedthrough recompute their outputs when inputs are set
+  at a communication point (a get after a set, without doStep).
 
 No Python exception ever leaves an FMI entry point: pythonfmu 0.7.0's C++ error path for an
 exception raised into it corrupts the heap (a segmentation fault in a later garbage collection, in
@@ -30,13 +35,14 @@ restored any number of times.
 from __future__ import annotations
 
 import copy
-import hashlib
-import json
 import os
+import pickle
+import re
 import sys
+import time
 from abc import abstractmethod
-from pathlib import Path
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, Callable, Iterable
 
 import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real, String
@@ -49,9 +55,12 @@ from pythonfmu.enums import Fmi2Status
 # to balance it; the dicts live until the interpreter ends, as module dicts do anyway.
 _BALANCING_REFERENCES: list[dict] = []
 
-_LOADED_DIGESTS: dict[str, str] = {}  # module name -> sha256 of the source it was loaded from
+# Seconds each FMU instance spent in its model (outputs, advance), by instance name: the "model work" of
+# benchmarks/overhead.py, which finds this dict in every loaded copy of this module (each FMU has its own).
+MODEL_SECONDS: dict[str, float] = {}
 
-INTERPOLATION_MODES = ("linear", "hold")
+INTERPOLATION_MODES = ("hold", "linear")
+_UNIT_PREFIX = re.compile(r"^\[([^\]]*)\]\s*(.*)$", re.S)
 N_WHEELS = 4  # the interface contract's wheels: 1 = wheelset 1 right, 2 = wheelset 1 left, 3, 4 likewise
 
 
@@ -81,6 +90,39 @@ def copy_state(state: dict[str, Any]) -> dict[str, Any]:
     return {k: (v.copy() if isinstance(v, np.ndarray) else copy.deepcopy(v)) for k, v in state.items()}
 
 
+@dataclass(frozen=True)
+class PortDeclaration:
+    """What the model description says of an input or output beyond pythonfmu's variable.
+
+    ``unit`` is an FMI unit name ('' when dimensionless); ``nominal`` the typical magnitude (the master
+    scales coupling tolerances by it); ``step_dependencies`` the inputs an output depends on directly at a
+    communication point (direct feedthrough: the output changes when they are set, without a doStep),
+    ``initial_dependencies`` those it depends on in initialization mode (every output also depends on the
+    parameters there).
+    """
+
+    name: str
+    causality: str  # "input" | "output"
+    unit: str
+    description: str
+    start: float | None = None
+    nominal: float | None = None
+    step_dependencies: tuple[str, ...] = ()
+    initial_dependencies: tuple[str, ...] = ()
+
+
+def split_unit(text: str) -> tuple[str, str]:
+    """'[N/m] what it is' -> ('N/m', 'what it is'); the unit '1' means dimensionless ('')."""
+    m = _UNIT_PREFIX.match(text)
+    if not m:
+        return "", text
+    unit = m.group(1).strip()
+    return ("" if unit == "1" else unit), m.group(2).strip()
+
+
+Dependencies = Callable[[int], Iterable[str]]  # wheel index i (1..N) -> input names
+
+
 class RailcosimSlave(Fmi2Slave):
     """Base adapter: named scalar ports over numpy vectors, first-order-hold inputs, full state."""
 
@@ -90,19 +132,30 @@ class RailcosimSlave(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         balance_pythonfmu_module_dict(type(self).__module__)
-        verify_shipped_sources(self.resources)
         self.params: dict[str, Any] = {}
+        self.ports: dict[str, PortDeclaration] = {}
         self._input_names: list[str] = []
         self._output_names: list[str] = []
         self.u = np.zeros(0)
         self.u_prev = np.zeros(0)
         self.y = np.zeros(0)
+        self._input_at: dict[int, int] = {}  # value reference -> index in u
+        self._output_at: dict[int, int] = {}  # value reference -> index in y
+        self._gathers: dict[tuple[int, ...], tuple[str, np.ndarray] | None] = {}
         self.time = 0.0
         self.model = None
         self._initializing = True
+        self._inputs_changed = False
         self._failure: str | None = None
-        self.add_parameter("input_interpolation", "linear",
-                           "how inputs vary across a step: 'linear' from the last accepted values (2nd order) or 'hold'")
+        self.add_parameter("input_interpolation", "hold",
+                           "how inputs vary across a step: 'hold' (FMI standard: the values set before doStep(t, h) "
+                           "are those at t, held) or 'linear' (railcosim's implicit coupling: they are the values at "
+                           "t + h, reached linearly from the last accepted ones; second order in h)")
+
+    @property
+    def has_feedthrough(self) -> bool:
+        """True if some output depends directly on an input at a communication point."""
+        return any(p.step_dependencies for p in self.ports.values())
 
     # ----------------------------------------------------------------- declarations
     def add_parameter(self, name: str, default, description: str) -> None:
@@ -120,38 +173,53 @@ class RailcosimSlave(Fmi2Slave):
         self.register_variable(kind(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
                                     description=description, getter=getter, setter=setter))
 
-    def add_input(self, name: str, start: float, description: str) -> None:
-        """A continuous Real input with its start value."""
+    def add_input(self, name: str, start: float, description: str, nominal: float | None = None) -> None:
+        """A continuous Real input with its start value; ``description`` may begin with '[unit]'."""
         j = len(self._input_names)
         self._input_names.append(name)
         self.u = np.append(self.u, float(start))
         self.u_prev = self.u.copy()
+        unit, text = split_unit(description)
+        self.ports[name] = PortDeclaration(name, "input", unit, text, start=float(start), nominal=nominal)
 
         def setter(value):
             self.u[j] = value
+            self._inputs_changed = True
 
         self.register_variable(Real(name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
-                                    description=description, getter=lambda: self.u[j], setter=setter))
+                                    description=text, getter=lambda: self.u[j], setter=setter))
+        self._input_at[len(self.vars) - 1] = j
 
-    def add_output(self, name: str, description: str) -> None:
-        """A continuous Real output (initial exact, start 0)."""
+    def add_output(self, name: str, description: str, step_dependencies: Iterable[str] = (),
+                   initial_dependencies: Iterable[str] = (), nominal: float | None = None) -> None:
+        """A continuous Real output, computed in initialization mode (initial calculated); dependencies as in
+        PortDeclaration, by input name."""
         j = len(self._output_names)
         self._output_names.append(name)
         self.y = np.append(self.y, 0.0)
+        unit, text = split_unit(description)
+        self.ports[name] = PortDeclaration(name, "output", unit, text, nominal=nominal,
+                                           step_dependencies=tuple(step_dependencies),
+                                           initial_dependencies=tuple(initial_dependencies))
         self.register_variable(Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
-                                    initial=Fmi2Initial.exact, description=description, getter=lambda: self.y[j]))
+                                    initial=Fmi2Initial.calculated, description=text, getter=lambda: self.y[j]))
+        self._output_at[len(self.vars) - 1] = j
 
     def add_wheel_inputs(self, table, body: str = "wheel") -> None:
-        """Inputs ``body[i].key`` for every wheel i from rows (key, start, description with {i})."""
-        for key, start, text in table:
+        """Inputs ``body[i].key`` for every wheel i from rows (key, start, description with {i}[, nominal])."""
+        for key, start, text, *nominal in table:
             for i in range(1, N_WHEELS + 1):
-                self.add_input(f"{body}[{i}].{key}", start, text.format(i=i))
+                self.add_input(f"{body}[{i}].{key}", start, text.format(i=i), *nominal)
 
-    def add_wheel_outputs(self, table, body: str = "wheel") -> None:
-        """Outputs ``body[i].key`` for every wheel i from rows (key, description with {i})."""
-        for key, text in table:
+    def add_wheel_outputs(self, table, body: str = "wheel", step_dependencies: Dependencies | None = None,
+                          initial_dependencies: Dependencies | None = None) -> None:
+        """Outputs ``body[i].key`` for every wheel i from rows (key, description with {i}[, nominal]); the
+        dependency callables give, per wheel, the inputs every output of the table depends on."""
+        for key, text, *nominal in table:
             for i in range(1, N_WHEELS + 1):
-                self.add_output(f"{body}[{i}].{key}", text.format(i=i))
+                self.add_output(f"{body}[{i}].{key}", text.format(i=i),
+                                step_dependencies(i) if step_dependencies else (),
+                                initial_dependencies(i) if initial_dependencies else (), *nominal)
 
     # ----------------------------------------------------------------- subclass hooks
     @abstractmethod
@@ -170,11 +238,19 @@ class RailcosimSlave(Fmi2Slave):
     def advance(self, t: float, h: float, u_start: np.ndarray, u_end: np.ndarray) -> np.ndarray:
         """See the class docstring."""
 
+    def current_outputs(self, u: np.ndarray) -> np.ndarray:
+        """Outputs at the present communication point for inputs ``u`` just set (models with direct
+        feedthrough override this; the others' outputs are states, unchanged by a set)."""
+        return self.y
+
     # ----------------------------------------------------------------- FMI semantics
     def _fail(self, where: str, exc: Exception) -> None:
         """Record and log an error; every later doStep fails with it."""
         self._failure = f"{type(self).__name__}.{where}: {type(exc).__name__}: {exc}"
         self.log(self._failure, Fmi2Status.error)
+
+    def _count_model_time(self, t0: float) -> None:
+        MODEL_SECONDS[self.instance_name] = MODEL_SECONDS.get(self.instance_name, 0.0) + time.perf_counter() - t0
 
     def _model(self):
         if self.model is None:
@@ -185,14 +261,58 @@ class RailcosimSlave(Fmi2Slave):
                 self.model = self.build_model()
         return self.model
 
+    def _gather(self, vrs) -> tuple[str, np.ndarray] | None:
+        """('u' or 'y', indices) when every value reference is an input, or every one an output; else None."""
+        key = tuple(vrs)
+        if key not in self._gathers:
+            for kind, table in (("y", self._output_at), ("u", self._input_at)):
+                if all(vr in table for vr in key):
+                    self._gathers[key] = (kind, np.array([table[vr] for vr in key], dtype=int))
+                    break
+            else:
+                self._gathers[key] = None
+        return self._gathers[key]
+
+    def _per_variable(self, vrs, values=None):
+        """pythonfmu's per-variable path (parameters, mixed lists); a bad reference is logged, never raised
+        (an exception raised into pythonfmu corrupts the heap): NaN is returned for it, a set is ignored."""
+        out = []
+        for k, vr in enumerate(vrs):
+            var = self.vars.get(vr)
+            if not isinstance(var, Real):
+                self.log(f"value reference {vr} is not a Real variable of this FMU", Fmi2Status.error)
+                out.append(float("nan"))
+            elif values is None:
+                out.append(float(var.getter()))
+            elif var.setter is not None:
+                var.setter(values[k])
+        return out
+
+    def set_real(self, vrs, values):
+        where = self._gather(vrs)
+        if where is not None and where[0] == "u":
+            self.u[where[1]] = values
+            self._inputs_changed = True
+        else:
+            self._per_variable(vrs, values)
+
     def get_real(self, vrs):
-        if self._initializing and self._output_names and self._failure is None:
+        if self._failure is None and self._output_names and (self._initializing or self._inputs_changed):
             try:
                 self._model()
-                self.y = np.asarray(self.initial_outputs(self.u.copy()), dtype=float)
+                t0 = time.perf_counter()
+                if self._initializing:
+                    self.y = np.asarray(self.initial_outputs(self.u.copy()), dtype=float)
+                elif self.has_feedthrough:
+                    self.y = np.asarray(self.current_outputs(self.u.copy()), dtype=float)
+                self._count_model_time(t0)
+                self._inputs_changed = False
             except Exception as exc:
-                self._fail("initial outputs", exc)
-        return super().get_real(vrs)
+                self._fail("outputs", exc)
+        where = self._gather(vrs)
+        if where is None:
+            return self._per_variable(vrs)
+        return (self.y if where[0] == "y" else self.u)[where[1]].tolist()
 
     def setup_experiment(self, start_time, stop_time, tolerance):
         self.time = float(start_time)
@@ -205,6 +325,7 @@ class RailcosimSlave(Fmi2Slave):
             self._model()
             self.y = np.asarray(self.initialize(self.u.copy()), dtype=float)
             self.u_prev = self.u.copy()
+            self._inputs_changed = False
         except Exception as exc:
             self._fail("exit_initialization_mode", exc)
 
@@ -215,12 +336,15 @@ class RailcosimSlave(Fmi2Slave):
         u_end = self.u.copy()
         u_start = self.u_prev if self.params["input_interpolation"] == "linear" else u_end
         try:
+            t0 = time.perf_counter()
             self.y = np.asarray(self.advance(current_time, step_size, u_start, u_end), dtype=float)
+            self._count_model_time(t0)
         except Exception as exc:
             self._fail(f"do_step at t={current_time:.9g} s", exc)
             return False
         self.u_prev = u_end
         self.time = current_time + step_size
+        self._inputs_changed = False
         return True
 
     def _get_fmu_state(self):
@@ -228,7 +352,7 @@ class RailcosimSlave(Fmi2Slave):
             "model_state": copy_state(self.model.state) if self.model is not None else None,
             "u": self.u.copy(), "u_prev": self.u_prev.copy(), "y": self.y.copy(),
             "time": self.time, "initializing": self._initializing, "params": dict(self.params),
-            "failure": self._failure,
+            "failure": self._failure, "inputs_changed": self._inputs_changed,
         }
 
     def _set_fmu_state(self, state):
@@ -239,33 +363,16 @@ class RailcosimSlave(Fmi2Slave):
         self.time = state["time"]
         self._initializing = state["initializing"]
         self._failure = state["failure"]
+        self._inputs_changed = state["inputs_changed"]
         if state["model_state"] is not None:
             self._model().state = copy_state(state["model_state"])
 
+    # pythonfmu calls these on the class for fmi2SerializeFMUstate / fmi2DeSerializeFMUstate; the state is
+    # plain data (numpy arrays, numbers, strings), so pickle keeps it complete and bit-exact
+    @classmethod
+    def _fmu_state_to_bytes(cls, state) -> bytes:
+        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
 
-def verify_shipped_sources(resources: str | None) -> None:
-    """Refuse to run if this process already loaded railcosim modules other than the ones shipped.
-
-    pythonfmu imports FMU code into the host interpreter, so two FMUs built from different railcosim
-    sources would silently share whichever module was imported first. A module's digest is taken
-    when first verified (its file may be gone later, e.g. an FMU unpacked to a temporary folder).
-    """
-    if not resources:
-        return
-    manifest_path = Path(resources) / "railcosim_manifest.json"
-    if not manifest_path.is_file():
-        return
-    for rel, digest in json.loads(manifest_path.read_text()).items():
-        module_name = rel[:-3].replace("/", ".").removesuffix(".__init__")
-        module = sys.modules.get(module_name)
-        if module is None:
-            continue
-        if module_name not in _LOADED_DIGESTS:
-            source = Path(getattr(module, "__file__", "") or "")
-            if not source.is_file():
-                continue
-            _LOADED_DIGESTS[module_name] = hashlib.sha256(source.read_bytes()).hexdigest()
-        if _LOADED_DIGESTS[module_name] != digest:
-            raise RuntimeError(
-                f"FMU resources {resources} ship {rel} with another content than the module {module_name} "
-                f"already loaded in this process: rebuild the FMU (railcosim build) or run it in its own process")
+    @classmethod
+    def _fmu_state_from_bytes(cls, data: bytes):
+        return pickle.loads(data)

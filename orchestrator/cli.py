@@ -80,6 +80,8 @@ def cmd_run(args) -> int:
             if mcap.started and mcap.path.is_file():
                 _report(f"partial log written to {mcap.path}")
         raise
+    if s.terminated_by:
+        print(f"FMU instance '{s.terminated_by}' ended the simulation at t={s.end_ns * 1e-9:.9g} s")
     print(f"run finished: {s.steps} steps of {scenario.step_ns * 1e-9:g} s in {s.wall_seconds:.2f} s wall "
           f"({s.seconds_inside_fmus:.2f} s inside FMUs); iterations total {s.total_iterations}, "
           f"mean {s.total_iterations / max(s.steps, 1):.2f}, max {s.max_iterations}")
@@ -92,6 +94,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_validate(args) -> int:
+    """Every check `run` makes before it instantiates an FMU (orchestrator.validation)."""
     checked = validate_from_args(args)
     scenario = checked.scenario
     print(f"{scenario.file}: valid: {len(scenario.fmus)} FMUs, {len(checked.wiring.connections)} connections, "

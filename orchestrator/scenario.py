@@ -25,10 +25,12 @@ T0_MODES = ("wallclock", "zero")
 SECTIONS = {"simulation", "coupling", "fmus", "connections", "log"}
 SIMULATION_KEYS = {"start_time", "stop_time", "step", "step_timeout"}
 FMU_KEYS = {"fmu", "parameters", "unconnected_inputs"}
+CONNECTION_KEYS = {"from", "to", "tolerance"}
 LOG_KEYS = {"enabled", "path", "t0", "iterations", "flush_every_steps", "overwrite"}
 MAX_TIME_S = 1e9  # MCAP log times are unsigned 64-bit ns after T0 (a wall-clock T0 is ~1.8e9 s)
 COUPLING_DEFAULTS: dict[str, Any] = {
-    "algorithm": "implicit", "acceleration": "iqn-ils", "relaxation": 0.5, "abs_tol": 1.0, "rel_tol": 1e-6,
+    "algorithm": "implicit", "acceleration": "iqn-ils", "relaxation": 0.5, "nominal_tol": 1e-5, "abs_tol": None,
+    "rel_tol": 1e-6,
     "max_iterations": 30, "on_nonconvergence": "error", "order": None, "predictor": "linear", "iqn_reuse": 8,
 }
 NS_PER_S = 1_000_000_000
@@ -53,10 +55,15 @@ class FmuEntry:
 
 @dataclass
 class CouplingConfig:
+    """Coupling settings. A cut variable converges when |residual| <= tol_abs + rel_tol |value|, where
+    tol_abs is the connection's own ``tolerance``, else ``abs_tol`` if set (in the variable's unit), else
+    ``nominal_tol`` times the variable's nominal (modelDescription.xml; 1 when it declares none)."""
+
     algorithm: str
     acceleration: str
     relaxation: float
-    abs_tol: float
+    nominal_tol: float
+    abs_tol: float | None
     rel_tol: float
     max_iterations: int
     on_nonconvergence: str
@@ -102,7 +109,7 @@ class Origins:
 
 @dataclass
 class Scenario:
-    """A validated scenario; ``connections`` are (from, to) pattern pairs as written."""
+    """A validated scenario; ``connections`` are (from, to, tolerance or None) as written, with patterns."""
 
     name: str
     file: Path | None
@@ -110,7 +117,7 @@ class Scenario:
     stop_ns: int
     step_ns: int
     fmus: dict[str, FmuEntry]
-    connections: list[tuple[str, str]]
+    connections: list[tuple[str, str, float | None]]
     coupling: CouplingConfig
     log: LogConfig
     text: str = ""
@@ -308,14 +315,17 @@ def parse_scenario(data: dict, file: Path, text: str = "", origins: Origins | No
                        ("on_nonconvergence", NONCONVERGENCE_POLICIES)):
         if not isinstance(coupling_data[key], str) or coupling_data[key] not in valid:
             problems.append(f"{at('coupling.' + key)}: coupling.{key} = {coupling_data[key]!r} is not one of {', '.join(valid)}")
-    for key in ("relaxation", "abs_tol", "rel_tol"):
+    for key in ("relaxation", "nominal_tol", "abs_tol", "rel_tol"):
         v = coupling_data[key]
+        if key == "abs_tol" and v is None:
+            continue
         if not _is_number(v) or not math.isfinite(v) or v < 0 or (key == "relaxation" and not 0 < v <= 1):
             expect = "a number in (0, 1]" if key == "relaxation" else "a finite non-negative number"
             problems.append(f"{at('coupling.' + key)}: coupling.{key} must be {expect}, got {v!r}")
-    if _is_number(coupling_data["abs_tol"]) and _is_number(coupling_data["rel_tol"]) \
-            and coupling_data["abs_tol"] == 0 and coupling_data["rel_tol"] == 0:
-        problems.append(f"{at('coupling.abs_tol')}: coupling.abs_tol and coupling.rel_tol cannot both be 0")
+    absolute = coupling_data["nominal_tol"] if coupling_data["abs_tol"] is None else coupling_data["abs_tol"]
+    if _is_number(absolute) and absolute == 0 and _is_number(coupling_data["rel_tol"]) and coupling_data["rel_tol"] == 0:
+        problems.append(f"{at('coupling.rel_tol')}: coupling.rel_tol and the absolute tolerance (coupling.nominal_tol, "
+                        "or abs_tol where set) cannot both be 0")
     for key in ("max_iterations", "iqn_reuse"):
         v = coupling_data[key]
         lowest = 1 if key == "max_iterations" else 0
@@ -363,7 +373,7 @@ def parse_scenario(data: dict, file: Path, text: str = "", origins: Origins | No
             if isinstance(pvalue, str) and pname.endswith("file") and pvalue and not Path(pvalue).is_absolute():
                 params[pname] = str((origins.base(f"{key}.parameters.{pname}") / pvalue).resolve())
 
-    connections: list[tuple[str, str]] = []
+    connections: list[tuple[str, str, float | None]] = []
     raw_connections = data.get("connections", [])
     if not isinstance(raw_connections, list):
         problems.append(f"{at('connections')}: connections must be an array of tables ([[connections]] with from "
@@ -374,9 +384,15 @@ def parse_scenario(data: dict, file: Path, text: str = "", origins: Origins | No
                         "\"instance.output\" and to = \"instance.input\"")
     for k, conn in enumerate(raw_connections):
         where = at(f"connections.{k}")
-        if not isinstance(conn, dict) or set(conn) - {"from", "to"} or "from" not in conn or "to" not in conn:
-            problems.append(f"{where}: connections[{k}] must have exactly the keys 'from' and 'to'")
+        if not isinstance(conn, dict) or set(conn) - CONNECTION_KEYS or "from" not in conn or "to" not in conn:
+            problems.append(f"{where}: connections[{k}] must have the keys 'from' and 'to' (and optionally "
+                            "'tolerance', the absolute coupling tolerance of its source in the source's unit)")
             continue
+        tolerance = conn.get("tolerance")
+        if tolerance is not None and (isinstance(tolerance, bool) or not isinstance(tolerance, (int, float))
+                                      or not math.isfinite(tolerance) or tolerance <= 0):
+            problems.append(f"{where}: connections[{k}].tolerance must be a positive number, got {tolerance!r}")
+            tolerance = None
         targets = conn["to"] if isinstance(conn["to"], list) else [conn["to"]]
         if not targets:
             problems.append(f"{where}: connections[{k}].to is an empty list")
@@ -392,7 +408,7 @@ def parse_scenario(data: dict, file: Path, text: str = "", origins: Origins | No
                                     f"{_suggest(inst, fmu_tables)}")
                     ok = False
             if ok:
-                connections.append((conn["from"], target))
+                connections.append((conn["from"], target, tolerance))
 
     order = coupling_data["order"]
     if order is not None and (not isinstance(order, list) or not all(isinstance(o, str) for o in order)
@@ -436,6 +452,7 @@ def parse_scenario(data: dict, file: Path, text: str = "", origins: Origins | No
     coupling = CouplingConfig(**{k: coupling_data[k] for k in COUPLING_DEFAULTS})
     if _is_number(coupling.relaxation):
         coupling.relaxation = float(coupling.relaxation)
+    coupling.abs_tol = float(coupling.abs_tol) if _is_number(coupling.abs_tol) else None
     return Scenario(name=file.stem, file=file, start_ns=start_ns, stop_ns=stop_ns or 0, step_ns=step_ns or 1,
                     fmus=fmus, connections=connections, coupling=coupling, log=log, text=text, data=data,
                     step_timeout_s=float(step_timeout), origins=origins)

@@ -4,7 +4,8 @@ Phases, each run as far as the earlier ones allow: the scenario file (TOML types
 the FMU archives (orchestrator.fmu_archive; nothing is run or unpacked), the connections and
 parameters against the model descriptions (orchestrator.wiring), the parameters of built-in FMUs
 against their models, and the log target. ``railcosim validate`` and ``railcosim run`` both call
-``validate_scenario``, so they accept and refuse the same scenarios.
+``validate_scenario``, which ends with the run's own ``prepare`` step, so they accept and refuse the
+same scenarios.
 """
 from __future__ import annotations
 
@@ -43,26 +44,23 @@ def _fmu_problems(scenario: Scenario) -> tuple[dict, list[str]]:
 
 def _restricted(scenario: Scenario, loaded: set[str]) -> Scenario:
     """The scenario without the instances whose FMU could not be read, and their connections."""
-    connections = [(a, b) for a, b in scenario.connections
-                   if a.split(".", 1)[0] in loaded and b.split(".", 1)[0] in loaded]
+    connections = [c for c in scenario.connections if c[0].split(".", 1)[0] in loaded and c[1].split(".", 1)[0] in loaded]
     order = scenario.coupling.order
     coupling = dataclasses.replace(scenario.coupling, order=[n for n in order if n in loaded] if order else None)
     return dataclasses.replace(scenario, fmus={n: e for n, e in scenario.fmus.items() if n in loaded},
                                connections=connections, coupling=coupling)
 
 
-def check_loaded(scenario: Scenario) -> tuple[list[str], object]:
-    """Problems of a scenario whose file parsed (FMU archives, wiring, parameters, log target), and the
-    wiring if it resolved."""
+def check_loaded(scenario: Scenario) -> list[str]:
+    """Problems of a scenario whose file parsed: FMU archives, wiring, parameters, log target."""
     from orchestrator.execution import check_builtin_parameters, default_log_path
     from orchestrator.mcap_log import log_target_problems
     from orchestrator.wiring import resolve_wiring
 
     descriptions, problems = _fmu_problems(scenario)
     partial = _restricted(scenario, set(descriptions))
-    wiring = None
     try:
-        wiring = resolve_wiring(partial, descriptions)
+        resolve_wiring(partial, descriptions)
     except ScenarioError as exc:
         problems += exc.problems
     try:
@@ -72,18 +70,24 @@ def check_loaded(scenario: Scenario) -> tuple[list[str], object]:
     if scenario.log.enabled:
         problems += [f"{scenario.where('log.path')}: log.path: {p}"
                      for p in log_target_problems(default_log_path(scenario), scenario.log.overwrite)]
-    return problems, wiring
+    return problems
 
 
 def validate_scenario(path: str | Path | None = None, **load_args) -> Validated:
     """Load a scenario (arguments of orchestrator.scenario.load_scenario) and check everything;
     raises one ScenarioError listing every problem found."""
+    from orchestrator.execution import prepare
+
     problems: list[str] = []
     scenario = load_scenario(path, problems=problems, **load_args)
-    wiring = None
     if scenario is not None:
-        more, wiring = check_loaded(scenario)
-        problems += more
+        problems += check_loaded(scenario)
     if problems:
         raise ScenarioError(problems)
+    slaves = {}
+    try:  # the last checks of run itself (e.g. the coupling scheme's demands on the FMUs), exactly as run makes them
+        wiring = prepare(scenario, slaves).wiring
+    finally:
+        for s in slaves.values():
+            s.close()
     return Validated(scenario, wiring)
