@@ -23,7 +23,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests" / "orche
 
 def main() -> int:
     from hypothesis import HealthCheck, given, seed, settings
-
     from scenario_mutations import check_property, mutated_scenarios
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -37,7 +37,7 @@ def trial(folder: Path, k: int, first: int, second: int | None, delay: float, ga
     log = folder / f"trial{k}.mcap"
     proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "--no-progress", "--stop-time", "1.0",
                              "--out", str(log)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=default_dispositions)
+                            preexec_fn=default_dispositions)  # noqa: PLW1509  resets dispositions only
     deadline = time.time() + 120
     while time.time() < deadline and not log.exists() and proc.poll() is None:
         time.sleep(0.01)

@@ -303,6 +303,16 @@ def _write_zip(path: Path, entries: dict[str, bytes]) -> None:
             zf.writestr(info, entries[name], compresslevel=9)
 
 
+def content_guid(entries: dict[str, bytes], draft: bytes) -> str:
+    """The GUID of a railcosim FMU: a digest of every archive entry but modelDescription.xml and of that
+    description with GUID_PLACEHOLDER as its guid (so an importer can check that they belong together)."""
+    content = hashlib.sha256()
+    for name in sorted(entries):
+        content.update(name.encode() + b"\0" + hashlib.sha256(entries[name]).digest())
+    content.update(draft)
+    return "{" + str(uuid.UUID(bytes=content.digest()[:16], version=5)) + "}"
+
+
 def build_fmu(spec: FmuSpec) -> Path:
     """Build one FMU into fmus/build/<name>.fmu (atomically: a failed build leaves the old file)."""
     BUILD_DIR.mkdir(parents=True, exist_ok=True)
@@ -318,11 +328,7 @@ def build_fmu(spec: FmuSpec) -> Path:
         model_identifier, draft = _describe(resources, slave_module, GUID_PLACEHOLDER)
         entries |= _binaries(model_identifier)
         entries["documentation/index.html"] = _documentation(spec, model_identifier)
-        content = hashlib.sha256()
-        for name in sorted(entries):
-            content.update(name.encode() + b"\0" + hashlib.sha256(entries[name]).digest())
-        content.update(draft)
-        guid = "{" + str(uuid.UUID(bytes=content.digest()[:16], version=5)) + "}"
+        guid = content_guid(entries, draft)
         entries["modelDescription.xml"] = draft.replace(f'guid="{GUID_PLACEHOLDER}"'.encode(), f'guid="{guid}"'.encode(), 1)
         staged = Path(tmp) / f"{spec.name}.fmu"
         _write_zip(staged, entries)

@@ -5,7 +5,8 @@ every problem at once (ScenarioError, each naming the file and the entry): not a
 truncated, entry names that are absolute, climb out with ``..``, use backslashes, are links or
 repeat; more than ``max_unpacked_bytes()`` unpacked or more than MAX_ENTRIES entries; a missing or
 malformed modelDescription.xml; an FMI version other than 2.0; no co-simulation interface; no
-binary for this platform; for pythonfmu FMUs, a slave module that is missing or does not compile.
+binary for this platform; for pythonfmu FMUs, a slave module that is missing or does not compile;
+for railcosim FMUs, a GUID that is not the digest of the archive's content.
 A pythonfmu FMU whose slave module is missing crashes the host process at fmi2Instantiate, so
 these checks are what keeps loading from crashing.
 
@@ -94,6 +95,23 @@ def _slave_module_problems(zf: zipfile.ZipFile, names: set[str]) -> list[str]:
     return []
 
 
+def _guid_problems(path: Path, md, xml: bytes) -> list[str]:
+    """railcosim FMUs carry a content GUID (fmus.build.content_guid): recompute it, so that a description
+    that does not belong to the archive's binaries and sources (an edited or swapped file) is noticed."""
+    if not (md.generationTool or "").startswith("railcosim"):
+        return []  # other tools make GUIDs their own way: nothing to compare against
+    from fmus.build import GUID_PLACEHOLDER, content_guid
+
+    draft = xml.replace(f'guid="{md.guid}"'.encode(), f'guid="{GUID_PLACEHOLDER}"'.encode(), 1)
+    with zipfile.ZipFile(path) as zf:
+        entries = {i.filename: zf.read(i) for i in zf.infolist() if i.filename != "modelDescription.xml"}
+    expected = content_guid(entries, draft)
+    if md.guid != expected:
+        return [(f"modelDescription.xml has guid {md.guid} but the archive's content gives {expected}: the "
+                 "description and the files do not belong together (edited after the build?); rebuild the FMU")]
+    return []
+
+
 def _fmi_version(path: Path, xml: bytes) -> str | None:
     """The fmiVersion attribute of the description's root (no entities, no network); ScenarioError if
     the XML does not parse."""
@@ -157,8 +175,8 @@ def check_fmu(path: str | Path) -> FmuArchive:
         problems += _slave_module_problems(zf, names)
     version = _fmi_version(path, xml)
     if version != "2.0":
-        raise ScenarioError([f"{path}: modelDescription.xml declares fmiVersion {version!r}; railcosim imports "
-                             "FMI 2.0 FMUs", *[f"{path}: {p}" for p in problems]])
+        raise ScenarioError([(f"{path}: modelDescription.xml declares fmiVersion {version!r}; railcosim imports "
+                              "FMI 2.0 FMUs"), *[f"{path}: {p}" for p in problems]])
     try:
         md = read_model_description(str(path), validate=False)
     except Exception as exc:  # noqa: BLE001  fmpy's own checks: a malformed description
@@ -172,6 +190,7 @@ def check_fmu(path: str | Path) -> FmuArchive:
             platforms = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
             problems.append(f"no binary for this platform: {binary} is missing (the archive has binaries for: "
                             f"{', '.join(platforms) or 'none'})")
+    problems += _guid_problems(path, md, xml)
     if problems:
         raise ScenarioError([f"{path}: {p}" for p in problems])
     return FmuArchive(path=path, model_description=md, model_description_xml=xml, sha256=sha256,

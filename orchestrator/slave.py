@@ -247,7 +247,7 @@ class FmuSlave:
             out[group.positions] = group.buffer
         if not np.isfinite(out).all():  # a NaN would poison the coupling and every later step
             bad = ", ".join(f"{self.output_names[i]} = {out[i]}" for i in np.flatnonzero(~np.isfinite(out))[:4])
-            raise FmuError(self.name, "fmi2Get*", f"non-finite outputs ({bad})", self.messages, self.time)
+            raise FmuError(self.name, "fmi2GetReal", f"non-finite outputs ({bad})", self.messages, self.time)
         return out
 
     def _c(self, function: str, *args) -> int:

@@ -10,6 +10,7 @@ is read and logged, connected or not.
 from __future__ import annotations
 
 import difflib
+import math
 import re
 from dataclasses import dataclass
 
@@ -100,8 +101,15 @@ def resolve_wiring(scenario: Scenario, model_descriptions: dict) -> Wiring:
                 close = difflib.get_close_matches(pname, params, n=3)
                 hint = f"; close: {', '.join(close)}" if close else f"; parameters: {', '.join(sorted(params))}"
                 problems.append(f"{where}: fmus.{name}.parameters.{pname}: FMU '{entry.source}' has no parameter '{pname}'{hint}")
-            elif var.type == "Real" and (isinstance(value, bool) or not isinstance(value, (int, float))):
-                problems.append(f"{where}: fmus.{name}.parameters.{pname} must be a number (Real), got {value!r}")
+            elif var.type == "Real" and (isinstance(value, bool) or not isinstance(value, (int, float))
+                                         or not math.isfinite(value)):
+                problems.append(f"{where}: fmus.{name}.parameters.{pname} must be a finite number (Real), got {value!r}")
+            elif var.type in ("Integer", "Enumeration") and (isinstance(value, bool) or not isinstance(value, int)
+                                                            or not -2**31 <= value < 2**31):
+                problems.append(f"{where}: fmus.{name}.parameters.{pname} must be a whole number (32-bit {var.type}), "
+                                f"got {value!r}")
+            elif var.type == "Boolean" and not isinstance(value, bool):
+                problems.append(f"{where}: fmus.{name}.parameters.{pname} must be true or false (Boolean), got {value!r}")
             elif var.type == "String" and not isinstance(value, str):
                 problems.append(f"{where}: fmus.{name}.parameters.{pname} must be a string, got {value!r}")
 

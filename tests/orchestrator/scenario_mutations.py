@@ -109,9 +109,8 @@ def check_property(data: dict, folder: Path, label: str = "case") -> tuple[int, 
     file.write_text(tomli_w.dumps(data))
     codes = []
     for argv in (["validate", str(file)], ["run", str(file), "--no-progress"]):
-        if argv[0] == "run":
-            if codes[0] != 0 or load_scenario(file).n_steps > MAX_RUN_STEPS:
-                return codes[0], None
+        if argv[0] == "run" and (codes[0] != 0 or load_scenario(file).n_steps > MAX_RUN_STEPS):
+            return codes[0], None
         err = io.StringIO()
         with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
             code = main(argv)

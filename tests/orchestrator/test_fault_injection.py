@@ -32,7 +32,7 @@ def test_nan_outputs_are_an_fmu_error_exit_4(faulty, tmp_path, capsys, built_fmu
     log = tmp_path / "nan.mcap"
     assert main(args(faulty, NAN, 7, "--out", str(log))) == 4
     err = capsys.readouterr().err
-    assert "FMU instance 'track': fmi2GetReal returned non-finite outputs (rail[1].z = nan" in err
+    assert "FMU instance 'track': fmi2GetReal at t=0.0007 s returned non-finite outputs (rail[1].z = nan" in err
     scan = scan_log(log)
     assert scan.complete and scan.counts["/cosim/coupling"] == 6  # steps 1-6 accepted, the 7th gave NaN
 

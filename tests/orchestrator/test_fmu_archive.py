@@ -152,7 +152,7 @@ def test_validate_and_run_exit_2_naming_the_scenario_key(good_fmu, tmp_path, cap
     assert "--track" in err and "fmus.track.fmu" in err and "missing.fmu" in err and "nothere" in err
     assert "Traceback" not in err
     proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", "--track", str(missing), "--no-progress",
-                           "--stop-time", "0.001", "--set", "log.enabled=false"], capture_output=True, text=True)
+                           "--stop-time", "0.001", "--set", "log.enabled=false"], capture_output=True, text=True, check=False)
     assert proc.returncode == 2, proc.stderr
     assert "nothere" in proc.stderr and "Traceback" not in proc.stderr
 
@@ -169,9 +169,8 @@ def test_stale_session_folders_are_swept_live_ones_kept(tmp_path):
     alive = root / "999997-alivetest"
     alive.mkdir()
     (alive / ".owner.lock").touch()
-    holder = subprocess.Popen([sys.executable, "-c", "import fcntl, sys, time; f = open(sys.argv[1]); "
-                               "fcntl.flock(f, fcntl.LOCK_EX); print('locked', flush=True); time.sleep(60)",
-                               str(alive / ".owner.lock")], stdout=subprocess.PIPE, text=True)
+    hold = "import fcntl, sys, time; f = open(sys.argv[1]); fcntl.flock(f, fcntl.LOCK_EX); print('locked', flush=True); time.sleep(60)"
+    holder = subprocess.Popen([sys.executable, "-c", hold, str(alive / ".owner.lock")], stdout=subprocess.PIPE, text=True)
     try:
         assert holder.stdout.readline().strip() == "locked"
         removed = fmu_archive.sweep_stale()
@@ -186,3 +185,17 @@ def test_stale_session_folders_are_swept_live_ones_kept(tmp_path):
         holder.wait()
     fmu_archive.sweep_stale()
     assert not alive.exists()  # its owner is gone now
+
+
+def test_a_guid_that_does_not_match_the_archive_is_noticed(built_fmus, tmp_path):
+    """railcosim FMUs carry a content GUID (fmus/build.py content_guid); an archive edited after the build no
+    longer matches it. Reference: FMI 2.0 section 2.2.1 (the guid identifies the description together with
+    the binaries and resources it belongs to)."""
+    good = built_fmus["lumped_periodic"]
+    fmu_archive.check_fmu(good)  # as built: matches
+
+    def edit(items):
+        name = next(n for n in items if n.endswith("_slave.py"))
+        items[name] = items[name] + b"\n# edited after the build\n"
+    msg = problems_of(variant(good, tmp_path, "edited", edit))
+    assert "modelDescription.xml has guid {" in msg and "do not belong together" in msg

@@ -55,9 +55,9 @@ def test_devices_and_unwritable_places_are_refused(capsys, built_fmus):
 def test_existing_log_replaced_only_with_force(tmp_path, built_fmus):
     target = tmp_path / "run.mcap"
     target.write_bytes(b"an earlier run")
-    proc = subprocess.run(RUN + ["--stop-time", "0.002", "--out", str(target)], capture_output=True, text=True)
+    proc = subprocess.run(RUN + ["--stop-time", "0.002", "--out", str(target)], capture_output=True, text=True, check=False)
     assert proc.returncode == 2 and target.read_bytes() == b"an earlier run"
-    proc = subprocess.run(RUN + ["--stop-time", "0.002", "--out", str(target), "--force"], capture_output=True, text=True)
+    proc = subprocess.run(RUN + ["--stop-time", "0.002", "--out", str(target), "--force"], capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stderr
     assert scan_log(target).complete
 
@@ -87,7 +87,8 @@ def test_disk_full_stops_the_run_at_once_with_exit_2(tmp_path, built_fmus):
     target = tmp_path / "full.mcap"
     t0 = time.perf_counter()
     proc = subprocess.run(RUN + ["--stop-time", "1.0", "--out", str(target), "--set", "log.flush_every_steps=50"],
-                          capture_output=True, text=True, preexec_fn=_limit_file_size(600_000))
+                          capture_output=True, text=True, check=False,
+                          preexec_fn=_limit_file_size(600_000))  # noqa: PLW1509  only sets a limit
     wall = time.perf_counter() - t0
     assert proc.returncode == 2, proc.stderr
     assert f"writing the log {target} failed" in proc.stderr and "railcosim recover" in proc.stderr

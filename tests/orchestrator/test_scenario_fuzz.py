@@ -6,7 +6,6 @@ The reference is the exit-code contract itself (orchestrator/cli.py, docs/reliab
 import itertools
 
 from hypothesis import HealthCheck, given, settings
-
 from scenario_mutations import base_scenario, check_property, mutated_scenarios
 
 _labels = itertools.count()

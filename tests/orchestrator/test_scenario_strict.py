@@ -33,11 +33,12 @@ def problems(path=None, **kwargs):
     (("stop_time = 0.30", "stop_time = inf"), "simulation.stop_time must be a finite number of seconds, got inf"),
     (("step = 1e-4", "step = nan"), "simulation.step must be a finite number of seconds, got nan"),
     (("start_time = 0.0", "start_time = -0.1"), "simulation.start_time must lie in [0, 1e+09] s"),
-    (("abs_tol = 1.0", "abs_tol = nan"), "coupling.abs_tol must be a finite non-negative number, got nan"),
+    (("nominal_tol = 1e-5", "nominal_tol = nan"), "coupling.nominal_tol must be a finite non-negative number, got nan"),
+    (("rel_tol = 1e-6", "rel_tol = 1e-6\nabs_tol = -inf"), "coupling.abs_tol must be a finite non-negative number, got -inf"),
     (("rel_tol = 1e-6", "rel_tol = inf"), "coupling.rel_tol must be a finite non-negative number, got inf"),
     (("max_iterations = 30", "max_iterations = 30.5"), "coupling.max_iterations must be a whole number >= 1"),
     (('algorithm = "implicit"', "algorithm = 3"), "coupling.algorithm = 3 is not one of"),
-    (("[log]", "[log]\noverwrite = 1"), "log.overwrite must be true or false"),
+    (("overwrite = false", "overwrite = 1"), "log.overwrite must be true or false"),
 ])
 def test_wrong_types_are_named(tmp_path, edit, expected):
     msg = problems(write(tmp_path, DEFAULT.replace(*edit)))
@@ -150,3 +151,16 @@ def test_cli_exit_2_without_traceback_and_no_log_left(tmp_path, capsys, monkeypa
     err = capsys.readouterr().err
     assert "log.enabled must be true or false" in err and "Traceback" not in err
     assert "partial log" not in err and not (tmp_path / "run.mcap").exists()
+
+
+def test_fmu_parameters_get_their_declared_type(build_test_fmu, built_fmus):
+    """Parameters are checked against the type the model description declares (FMI 2.0 section 2.2.7):
+    NaN gave 'cannot convert float NaN to integer', a string "false" became True."""
+    fmu = str(build_test_fmu("faulty_track_fmu.py"))
+    with pytest.raises(ScenarioError) as info:
+        validate_scenario(track=fmu, overrides=["fmus.track.parameters.fault=nan", 'fmus.track.parameters.hang_s="1"',
+                                                "fmus.track.parameters.stiffness=inf", "log.enabled=false"])
+    msg = str(info.value)
+    assert "--set fmus.track.parameters.fault=nan: fmus.track.parameters.fault must be a whole number (32-bit Integer)" in msg
+    assert "fmus.track.parameters.hang_s must be a finite number (Real), got '1'" in msg
+    assert "fmus.track.parameters.stiffness must be a finite number (Real), got inf" in msg

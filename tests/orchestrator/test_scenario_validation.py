@@ -61,7 +61,7 @@ def test_misspelled_variable_output_to_output_and_bad_parameter(tmp_path, built_
     assert "no variable of 'vehicle' matches wheel[*].vzz" in msg
     assert "target track.rail[1].z is an output, not an input" in msg
     assert "has no parameter 'leading_wheelset_x0'" in msg and "leading_wheelset_x0_m" in msg
-    assert "wheelbase_m must be a number (Real)" in msg
+    assert "wheelbase_m must be a finite number (Real)" in msg
 
 
 def test_input_fed_twice(tmp_path, built_fmus):

@@ -50,7 +50,7 @@ def default_dispositions():
 def run_and_signal(tmp_path, signum, name, extra_delay):
     log = tmp_path / f"{name}.mcap"
     proc = subprocess.Popen(RUN + ["--out", str(log)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=default_dispositions)
+                            preexec_fn=default_dispositions)  # noqa: PLW1509  resets dispositions only
     deadline = time.time() + 120
     while time.time() < deadline and not log.exists():
         time.sleep(0.02)
@@ -79,7 +79,7 @@ def test_a_second_ctrl_c_inside_an_fmu_call_waits_for_it(tmp_path, build_test_fm
                                    "--set", "fmus.track.parameters.fault=2", "--set", "fmus.track.parameters.fault_at_step=3",
                                    "--set", "fmus.track.parameters.hang_s=2.0"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env,
-                            preexec_fn=default_dispositions)
+                            preexec_fn=default_dispositions)  # noqa: PLW1509  resets dispositions only
     deadline = time.time() + 120
     while time.time() < deadline and not marker.exists():
         time.sleep(0.01)
