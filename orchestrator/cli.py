@@ -14,6 +14,7 @@ import signal
 import sys
 from pathlib import Path
 
+from orchestrator import interrupts
 from orchestrator.errors import (
     CouplingError,
     FmuError,
@@ -251,8 +252,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _stop(signum, frame):
-    """SIGTERM/SIGHUP outside a run (no FMU call can be in progress): stop like Ctrl-C. During a run,
-    orchestrator.interrupts defers them to the next communication point instead."""
+    """A stop signal outside a run (no FMU call can be in progress): raise RunInterrupted, once; a later
+    signal while that stop (or a run's deferred one) is under way only says so, since raising again could
+    escape the code that is reporting the first. During a run orchestrator.interrupts defers signals to
+    the next communication point instead."""
+    if not interrupts.request_stop(signum):
+        interrupts.notice_repeat(signum)
+        return
     raise RunInterrupted(signum)
 
 
@@ -272,17 +278,11 @@ def _report(text: str) -> None:
         _detach_streams()
 
 
-def _exit_now(code: int):
-    def handler(signum, frame):
-        os._exit(code)  # the command has finished: its log is closed and its FMUs are freed
-    return handler
-
-
 def main(argv: list[str] | None = None) -> int:
-    """Run a command; returns its exit code. Called without ``argv`` it is the program: from the moment the
-    command returns, a further stop signal ends the process at once with that code (instead of killing it
-    mid-shutdown by the default action). Called with ``argv`` (tests, scripts) it restores the previous
-    signal handlers."""
+    """Run a command; returns its exit code. Called without ``argv`` it is the program: once the command has
+    returned (its log closed, its FMUs freed), further stop signals are blocked until the process exits with
+    that code; otherwise one arriving while the interpreter shuts down (which resets the handlers) would kill
+    it by the default action. Called with ``argv`` (tests, scripts) it restores the previous handlers."""
     # the models use small dense matrices: BLAS threads only add contention (set before numpy loads)
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -291,35 +291,29 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
-    previous = {signum: signal.getsignal(signum) for signum in (signal.SIGTERM, signal.SIGHUP)}
+    interrupts.reset()
+    previous = {signum: signal.getsignal(signum) for signum in interrupts.STOP_SIGNALS}
     for signum, handler in previous.items():
         if handler is not signal.SIG_IGN:  # nohup: stay ignored
             signal.signal(signum, _stop)
-    code = 1
     try:
-        code = args.func(args)
-        return code
+        return args.func(args)
     except BrokenPipeError:  # the reader of our output went away (e.g. `| head`)
         _detach_streams()
-        code = 128 + signal.SIGPIPE
-        return code
+        return 128 + signal.SIGPIPE
     except RunInterrupted as exc:
-        code = exc.exit_code
         _report(f"railcosim {args.command}: interrupted ({exc})")
-        return code
+        return exc.exit_code
     except KeyboardInterrupt:
-        code = 130
         _report(f"railcosim {args.command}: interrupted")
-        return code
+        return 130
     except (RailcosimError, FileNotFoundError, ValueError) as exc:
         code = next((c for cls, c in EXIT_CODES if isinstance(exc, cls)), 2)
         _report(f"railcosim {args.command}: error: {exc}")
         return code
     finally:
         if argv is None:
-            for signum in (signal.SIGINT, *previous):
-                if signal.getsignal(signum) is not signal.SIG_IGN:
-                    signal.signal(signum, _exit_now(code))
+            signal.pthread_sigmask(signal.SIG_BLOCK, set(previous))
         else:
             for signum, handler in previous.items():
                 signal.signal(signum, handler if handler is not None else signal.SIG_DFL)

@@ -22,6 +22,7 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 _pending: list[int] = []  # signal numbers received since the outermost context was entered
 _depth = 0
+_stopping: int | None = None  # the first stop signal of the current command (see request_stop)
 
 
 class RunInterrupted(KeyboardInterrupt):
@@ -46,12 +47,35 @@ def _notice(text: str) -> None:
 
 
 def _record(signum, frame) -> None:
+    first = request_stop(signum)
     _pending.append(signum)
     name = signal.Signals(signum).name
-    if len(_pending) == 1:
+    if first and len(_pending) == 1:
         _notice(f"\nrailcosim: {name} received: stopping at the next communication point\n")
     else:
         _notice(f"\nrailcosim: {name} received: still stopping, waiting for the FMU call in progress to return\n")
+
+
+def request_stop(signum: int) -> bool:
+    """Note a stop request; True if it is the first of the current command. Handlers outside runs (the
+    CLI's) raise only for the first: later signals must not interrupt the stop under way."""
+    global _stopping
+    if _stopping is not None:
+        return False
+    _stopping = signum
+    return True
+
+
+def notice_repeat(signum: int) -> None:
+    """What a handler says for a signal that arrives while a stop is under way."""
+    _notice(f"\nrailcosim: {signal.Signals(signum).name} received: already stopping\n")
+
+
+def reset() -> None:
+    """Forget earlier stop requests (a new command starts in this process)."""
+    global _stopping
+    _stopping = None
+    _pending.clear()
 
 
 def pending() -> int | None:
@@ -83,7 +107,7 @@ def deferred_signals():
     previous = None
     if _depth == 0:
         previous = {s: signal.getsignal(s) for s in STOP_SIGNALS}
-        _pending.clear()
+        reset()
         for s, handler in previous.items():
             if handler is not signal.SIG_IGN:
                 signal.signal(s, _record)

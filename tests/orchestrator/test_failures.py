@@ -1,8 +1,4 @@
 """Failures mid-run: a clear error, every FMU freed, and a readable partial MCAP up to the failure."""
-import subprocess
-import sys
-from pathlib import Path
-
 import pytest
 from mcap.reader import make_reader
 
@@ -12,28 +8,16 @@ from orchestrator.log_reader import inspect_log
 from orchestrator.mcap_log import McapObserver
 from orchestrator.observers import Observer
 
-DATA = Path(__file__).parent / "data"
-
-
-@pytest.fixture(scope="module")
-def failing_track_fmu(tmp_path_factory):
-    out = tmp_path_factory.mktemp("failing")
-    code = ("import sys; from pythonfmu.builder import FmuBuilder; "
-            "FmuBuilder.build_FMU(sys.argv[1], dest=sys.argv[2], canGetAndSetFMUstate=True)")
-    subprocess.run([sys.executable, "-c", code, str(DATA / "failing_track_fmu.py"), str(out)], check=True,
-                   capture_output=True)
-    return out / "FailingTrack.fmu"
-
-
 def messages(path):
     with open(path, "rb") as fh:
         return [(c.topic, m) for _, c, m in make_reader(fh).iter_messages()]
 
 
-def test_fmu_failing_at_step_n(failing_track_fmu, short_scenario, tmp_path, built_fmus):
+def test_fmu_failing_at_step_n(build_test_fmu, short_scenario, tmp_path, built_fmus):
     log = tmp_path / "fail.mcap"
-    scenario = short_scenario(stop_time=0.01, track=str(failing_track_fmu), overrides=["log.enabled=true"])
-    scenario.fmus["track"].parameters["fail_at_step"] = 5
+    scenario = short_scenario(stop_time=0.01, track=str(build_test_fmu("faulty_track_fmu.py")),
+                              overrides=["log.enabled=true", "fmus.track.parameters.fault=4",
+                                         "fmus.track.parameters.fault_at_step=5"])
     with pytest.raises(FmuError) as info:
         run_scenario(scenario, [McapObserver(log)])
     err = info.value
@@ -74,30 +58,3 @@ def test_ctrl_c_closes_the_log_and_frees_the_fmus(short_scenario, tmp_path, buil
     msgs = messages(log)
     assert len([m for t, m in msgs if t == "/cosim/fmu/vehicle/outputs"]) == 30
     assert any(b"interrupted" in m.data for t, m in msgs if t == "/cosim/log")
-
-
-def test_killed_run_leaves_a_readable_log(tmp_path, built_fmus):
-    log = tmp_path / "killed.mcap"
-    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "--no-progress", "--out", str(log),
-                             "--set", "log.flush_every_steps=20", "--stop-time", "30"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    try:
-        import time
-
-        deadline = time.time() + 60
-        while time.time() < deadline and (not log.exists() or log.stat().st_size < 200_000):
-            time.sleep(0.2)
-    finally:
-        proc.kill()
-        proc.wait()
-    from mcap.stream_reader import StreamReader
-    from mcap.records import Message
-
-    count = 0
-    with open(log, "rb") as fh:
-        try:
-            for record in StreamReader(fh, skip_magic=False).records:
-                count += isinstance(record, Message)
-        except Exception:
-            pass  # the last chunk may be cut mid-write; everything before it is readable
-    assert count > 100

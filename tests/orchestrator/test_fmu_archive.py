@@ -20,7 +20,7 @@ from orchestrator.errors import ScenarioError
 
 @pytest.fixture(scope="module")
 def good_fmu(build_test_fmu):
-    return build_test_fmu("failing_track_fmu.py")
+    return build_test_fmu("faulty_track_fmu.py")
 
 
 def variant(good, tmp_path, name, edit=None, extra=()):
@@ -52,7 +52,7 @@ def md_edit(old, new):
 
 def test_the_good_archive_passes(good_fmu):
     archive = fmu_archive.check_fmu(good_fmu)
-    assert archive.model_description.coSimulation.modelIdentifier == "FailingTrack"
+    assert archive.model_description.coSimulation.modelIdentifier == "FaultyTrack"
     assert archive.model_description_xml.startswith(b"<?xml")
 
 
@@ -71,13 +71,13 @@ def test_not_a_zip_empty_and_truncated(good_fmu, tmp_path):
 def test_damaged_entry_is_reported_with_its_name(good_fmu, tmp_path):
     data = bytearray(good_fmu.read_bytes())
     with zipfile.ZipFile(good_fmu) as z:
-        info = z.getinfo("resources/failing_track_fmu.py")
+        info = z.getinfo("resources/faulty_track_fmu.py")
     start = info.header_offset + 30 + len(info.filename) + len(info.extra)
     data[start + 10] ^= 0xFF  # flip a byte inside the compressed data
     bad = tmp_path / "damaged.fmu"
     bad.write_bytes(bytes(data))
     msg = problems_of(bad)
-    assert "damaged.fmu" in msg and ("failing_track_fmu.py" in msg or "damaged" in msg)
+    assert "damaged.fmu" in msg and ("faulty_track_fmu.py" in msg or "damaged" in msg)
 
 
 def test_model_description_missing_malformed_or_foreign(good_fmu, tmp_path):
@@ -93,9 +93,9 @@ def test_model_description_missing_malformed_or_foreign(good_fmu, tmp_path):
 
 
 def test_no_binary_for_this_platform(good_fmu, tmp_path):
-    bad = variant(good_fmu, tmp_path, "win_only", lambda items: items.pop("binaries/linux64/FailingTrack.so"))
+    bad = variant(good_fmu, tmp_path, "win_only", lambda items: items.pop("binaries/linux64/FaultyTrack.so"))
     msg = problems_of(bad)
-    assert "no binary for this platform: binaries/linux64/FailingTrack.so is missing" in msg and "win64" in msg
+    assert "no binary for this platform: binaries/linux64/FaultyTrack.so is missing" in msg and "win64" in msg
 
 
 def test_hostile_entry_names(good_fmu, tmp_path):
@@ -139,9 +139,9 @@ def test_unpacking_counts_the_bytes_it_writes(good_fmu, monkeypatch):
 def test_pythonfmu_slave_module_missing_or_broken(good_fmu, tmp_path):
     missing = variant(good_fmu, tmp_path, "missing", lambda items: items.__setitem__("resources/slavemodule.txt", b"nothere"))
     broken = variant(good_fmu, tmp_path, "broken", lambda items: items.__setitem__(
-        "resources/failing_track_fmu.py", b"class Broken(:\n"))
+        "resources/faulty_track_fmu.py", b"class Broken(:\n"))
     assert "names the Python module 'nothere', but the archive has neither resources/nothere.py" in problems_of(missing)
-    assert "resources/failing_track_fmu.py does not compile" in problems_of(broken)
+    assert "resources/faulty_track_fmu.py does not compile" in problems_of(broken)
 
 
 def test_validate_and_run_exit_2_naming_the_scenario_key(good_fmu, tmp_path, capsys, built_fmus):

@@ -88,7 +88,7 @@ def test_disk_full_stops_the_run_at_once_with_exit_2(tmp_path, built_fmus):
     t0 = time.perf_counter()
     proc = subprocess.run(RUN + ["--stop-time", "1.0", "--out", str(target), "--set", "log.flush_every_steps=50"],
                           capture_output=True, text=True, check=False,
-                          preexec_fn=_limit_file_size(600_000))  # noqa: PLW1509  only sets a limit
+                          preexec_fn=_limit_file_size(600_000))
     wall = time.perf_counter() - t0
     assert proc.returncode == 2, proc.stderr
     assert f"writing the log {target} failed" in proc.stderr and "railcosim recover" in proc.stderr

@@ -116,7 +116,7 @@ def test_relative_track_and_file_overrides_are_taken_from_the_working_directory(
     """A relative --track path was resolved against the scenario's folder, not where the user typed it."""
     work = tmp_path / "work"
     (work / "models").mkdir(parents=True)
-    shutil.copy(build_test_fmu("failing_track_fmu.py"), work / "models" / "track.fmu")
+    shutil.copy(build_test_fmu("faulty_track_fmu.py"), work / "models" / "track.fmu")
     (work / "dz.csv").write_text("x_m,dz_m\n0,0\n0.1,1e-5\n0.2,0\n")
     monkeypatch.chdir(work)
     s = load_scenario(track="models/track.fmu", overrides=['fmus.wheel_rail.parameters.irregularity.right.file="dz.csv"'])

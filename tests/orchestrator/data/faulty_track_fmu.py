@@ -2,19 +2,21 @@
 
 rail[i].z = wheel[i].Fz / stiffness. At doStep number ``fault_at_step`` (1-based) it does what
 ``fault`` says: 0 nothing, 1 return NaN outputs from then on, 2 hang (sleep for ``hang_s``, after
-creating the file named by $RAILCOSIM_TEST_HANG_MARKER if set), 3 end
-the whole process with exit code 3 (os._exit, as a crashing native FMU would). It never raises
-into pythonfmu (see fmus/fmu_runtime.py).
+creating the file named by $RAILCOSIM_TEST_HANG_MARKER if set), 3 end the whole process with exit
+code 3 (os._exit, as a crashing native FMU would), 4 fail the FMI way (an error logged, doStep
+returns false). It never raises into pythonfmu: an exception raised into pythonfmu 0.7.0 corrupts
+the host's heap (see fmus/fmu_runtime.py).
 """
 import math
 import os
 import time
 
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Status
 
 from fmus.fmu_runtime import balance_pythonfmu_module_dict
 
-NONE, NAN, HANG, EXIT = 0, 1, 2, 3
+NONE, NAN, HANG, EXIT, ERROR = 0, 1, 2, 3, 4
 
 
 class FaultyTrack(Fmi2Slave):
@@ -58,6 +60,9 @@ class FaultyTrack(Fmi2Slave):
                 time.sleep(self.hang_s)
             elif self.fault == EXIT:
                 os._exit(3)
+            elif self.fault == ERROR:
+                self.log(f"deliberate failure in step {self.steps_done}", Fmi2Status.error)
+                return False
         return True
 
     def _get_fmu_state(self):
