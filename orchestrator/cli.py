@@ -9,15 +9,24 @@ import argparse
 import os
 import signal
 import sys
+import warnings
+from contextlib import contextmanager
 from pathlib import Path
 
-from orchestrator.errors import CouplingError, FmuError, RailcosimError, ScenarioError
+from orchestrator.errors import (
+    CouplingError,
+    FmuError,
+    InputWarning,
+    RailcosimError,
+    ScenarioError,
+)
 
 EXIT_CODES = ((ScenarioError, 2), (CouplingError, 3), (FmuError, 4))
 
 
 def add_scenario_overrides(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the shipped default scenario)")
+    p.add_argument("scenario", nargs="?", help="scenario TOML file or SSP archive (.ssp) (default: the shipped "
+                                               "default scenario)")
     p.add_argument("--stop-time", type=float, help="override simulation.stop_time (s)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override any scenario key, e.g. coupling.algorithm=jacobi or "
@@ -25,27 +34,35 @@ def add_scenario_overrides(p: argparse.ArgumentParser) -> None:
     p.add_argument("--track", metavar="NAME|PATH", help="replace the track FMU by a built-in name or a .fmu path")
 
 
-def load_from_args(args, out=None):
-    """The scenario named by the arguments of add_scenario_overrides, loaded and validated."""
-    from orchestrator.scenario import load_scenario
+@contextmanager
+def open_from_args(args, out=None):
+    """The scenario named by the arguments of add_scenario_overrides, loaded and validated, for a ``with`` block
+    (an SSP stays unpacked until the block exits)."""
+    from orchestrator.scenario import open_scenario
 
-    return load_scenario(args.scenario, overrides=args.set, track=args.track, stop_time=args.stop_time, out=out)
+    with open_scenario(args.scenario, overrides=args.set, track=args.track, stop_time=args.stop_time,
+                       out=out) as scenario:
+        yield scenario
 
 
 def cmd_run(args) -> int:
+    with open_from_args(args, out=args.out) as scenario:
+        return _run(scenario, progress=not args.no_progress)
+
+
+def _run(scenario, progress: bool) -> int:
     from orchestrator.execution import default_log_path, run_scenario
     from orchestrator.mcap_log import McapObserver
     from orchestrator.observers import ProgressObserver
     from railway.scene import scene_observers
 
-    scenario = load_from_args(args, out=args.out)
     observers = []
     log_path = None
     if scenario.log.enabled:
         log_path = default_log_path(scenario)
         mcap = McapObserver(log_path, scenario.log.flush_every_steps, scenario.log.iterations)
         observers += [mcap, *scene_observers(mcap, scenario)]  # the 3D scene rides on the same writer
-    if not args.no_progress:
+    if progress:
         observers.append(ProgressObserver())
     try:
         s = run_scenario(scenario, observers)
@@ -65,11 +82,15 @@ def cmd_run(args) -> int:
 
 
 def cmd_validate(args) -> int:
+    with open_from_args(args) as scenario:
+        return _validate(scenario)
+
+
+def _validate(scenario) -> int:
     from orchestrator.execution import check_builtin_parameters, resolve_fmu_paths
     from orchestrator.slave import FmuSlave
     from orchestrator.wiring import resolve_wiring
 
-    scenario = load_from_args(args)
     paths = resolve_fmu_paths(scenario)
     slaves = {n: FmuSlave(n, p, scenario.fmus[n].parameters) for n, p in paths.items()}
     try:
@@ -81,6 +102,17 @@ def cmd_validate(args) -> int:
     print(f"{scenario.file}: valid: {len(scenario.fmus)} FMUs, {len(wiring.connections)} connections, "
           f"{scenario.n_steps} steps of {scenario.step_ns * 1e-9:g} s, {scenario.coupling.algorithm}/"
           f"{scenario.coupling.acceleration}")
+    return 0
+
+
+def cmd_export_ssp(args) -> int:
+    from orchestrator.ssp import export_ssp
+
+    with open_from_args(args) as scenario:
+        out = Path(args.out) if args.out else Path.cwd() / f"{scenario.name}.ssp"
+        s = export_ssp(scenario, out)
+    print(f"SSP written to {s.path}: {s.components} components, {s.connections} connections, "
+          f"{s.parameters} parameters, {s.files} packed parameter files")
     return 0
 
 
@@ -183,6 +215,12 @@ def build_parser() -> argparse.ArgumentParser:
     add_scenario_overrides(p)
     p.set_defaults(func=cmd_validate)
 
+    p = sub.add_parser("export-ssp", help="write a scenario as an SSP 1.0 archive (SystemStructure.ssd, parameter "
+                                          "sets, the FMUs) that other SSP tools open")
+    add_scenario_overrides(p)
+    p.add_argument("--out", metavar="FILE.ssp", help="the archive (default: <scenario name>.ssp here)")
+    p.set_defaults(func=cmd_export_ssp)
+
     p = sub.add_parser("build", help="build the built-in FMUs into fmus/build/ (only stale ones unless --force)")
     p.add_argument("names", nargs="*", help="FMU names (default: all)")
     p.add_argument("--force", action="store_true")
@@ -211,6 +249,17 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+_show_other_warning = warnings.showwarning
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    """Input warnings as one line for the user; other warnings as Python shows them."""
+    if issubclass(category, InputWarning):
+        print(f"railcosim: warning: {message}", file=sys.stderr)
+    else:
+        _show_other_warning(message, category, filename, lineno, file, line)
+
+
 def _terminate(signum, frame):
     raise KeyboardInterrupt(f"signal {signum}")
 
@@ -225,6 +274,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     signal.signal(signal.SIGTERM, _terminate)
+    warnings.showwarning = _show_warning
     try:
         return args.func(args)
     except KeyboardInterrupt:

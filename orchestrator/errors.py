@@ -37,3 +37,8 @@ class CouplingError(RailcosimError):
             f"coupling did not converge in the step starting at t={time_s:.6f} s: after {iterations} iterations "
             f"the largest residual/tolerance ratio is {residual / tolerance:.3g}; try a smaller step, another "
             "acceleration (coupling.acceleration = \"iqn-ils\"), more iterations, or coupling.on_nonconvergence = \"warn\"")
+
+
+class InputWarning(UserWarning):
+    """Something in the input that is ignored as its standard specifies (e.g. an SSP parameter that matches
+    no FMU variable); the CLI prints it as one line and the run goes on."""

@@ -5,8 +5,9 @@ Conventions (docs/logging.md): log_time = publish_time = T0 + simulation time (n
 of numbers, field names sanitised from the FMI names, which are kept with units and descriptions
 in the JSON schema), ``/cosim/coupling`` (per accepted step), ``/cosim/coupling/iterations`` (every
 iteration), ``/cosim/log`` (foxglove.Log). Metadata ``run`` and ``fmu/<instance>``; attachments:
-the scenario file and each modelDescription.xml. Chunks are flushed every few hundred steps so a
-killed run leaves a readable file up to the last flush; close() finishes the file.
+the scenario file (of an SSP, its SystemStructure.ssd) and each modelDescription.xml. Chunks are
+flushed every few hundred steps so a killed run leaves a readable file up to the last flush;
+close() finishes the file.
 """
 from __future__ import annotations
 
@@ -100,8 +101,13 @@ class McapObserver(Observer):
             "step_s": f"{info.step_ns * 1e-9:.9g}", "algorithm": info.algorithm, "acceleration": info.acceleration,
             **{f"version.{k}": v for k, v in info.versions.items()},
         })
-        w.attach(log_time=info.t0_ns, create_time=now, name=Path(info.scenario_file).name or "scenario.toml",
-                 media_type="application/toml", data=info.scenario_text.encode())
+        name = Path(info.scenario_file).name or "scenario.toml"
+        if name.endswith(".ssp"):  # the scenario text of an SSP is its SystemStructure.ssd
+            name, media_type = f"{name}/SystemStructure.ssd", "application/x-ssp-definition"
+        else:
+            media_type = "application/toml"
+        w.attach(log_time=info.t0_ns, create_time=now, name=name, media_type=media_type,
+                 data=info.scenario_text.encode())
         for name, inst in info.instances.items():
             w.write_metadata(f"fmu/{name}", {"file": inst.path, "guid": inst.guid, "sha256": inst.sha256,
                                              "model_name": inst.model_name, "generation_tool": inst.generation_tool,

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import difflib
 import tomllib
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -34,7 +36,7 @@ NS_PER_S = 1_000_000_000
 
 def seconds_to_ns(t: float) -> int:
     """Integer nanoseconds nearest to t seconds."""
-    return int(round(float(t) * NS_PER_S))
+    return round(float(t) * NS_PER_S)
 
 
 @dataclass
@@ -125,8 +127,11 @@ def apply_override(data: dict, assignment: str, origin: str = "--set") -> None:
 
 def load_scenario(path: str | Path | None = None, overrides: list[str] = (), track: str | None = None,
                   stop_time: float | None = None, out: str | Path | None = None) -> Scenario:
-    """Read, override and validate a scenario (default: the shipped default scenario)."""
+    """Read, override and validate a TOML scenario (default: the shipped default scenario)."""
     file = Path(path) if path is not None else DEFAULT_SCENARIO
+    if file.suffix.lower() == ".ssp":
+        raise ScenarioError([f"{file}: an SSP archive, not a TOML scenario: open it with orchestrator.scenario."
+                             + "open_scenario (railcosim run, validate and export-ssp read it)"])
     if not file.is_file():
         raise ScenarioError([f"{file}: scenario file not found"])
     text = file.read_text()
@@ -134,6 +139,26 @@ def load_scenario(path: str | Path | None = None, overrides: list[str] = (), tra
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError([f"{file}: not valid TOML: {exc}"]) from None
+    apply_overrides(data, file, overrides, track, stop_time, out)
+    return parse_scenario(data, file, text)
+
+
+@contextmanager
+def open_scenario(path: str | Path | None = None, **options) -> Iterator[Scenario]:
+    """The scenario of a TOML file or of an SSP archive (.ssp, unpacked for the duration of the block);
+    ``options`` as for load_scenario."""
+    if path is not None and Path(path).suffix.lower() == ".ssp":
+        from orchestrator.ssp import open_ssp
+
+        with open_ssp(path, **options) as scenario:
+            yield scenario
+    else:
+        yield load_scenario(path, **options)
+
+
+def apply_overrides(data: dict, file: Path, overrides: list[str] = (), track: str | None = None,
+                    stop_time: float | None = None, out: str | Path | None = None) -> None:
+    """The command-line overrides applied to scenario ``data`` read from ``file``, in place."""
     for assignment in overrides:
         apply_override(data, assignment)
     if stop_time is not None:
@@ -145,7 +170,6 @@ def load_scenario(path: str | Path | None = None, overrides: list[str] = (), tra
         if "track" not in fmus:
             raise ScenarioError([f"{file}: --track given but the scenario has no [fmus.track] instance to replace"])
         fmus["track"] = {"fmu": track}  # a different track model: its own defaults, not the old parameters
-    return parse_scenario(data, file, text)
 
 
 def parse_scenario(data: dict, file: Path, text: str = "") -> Scenario:
@@ -253,9 +277,8 @@ def parse_scenario(data: dict, file: Path, text: str = "") -> Scenario:
             connections.append((conn["from"], target))
 
     order = coupling_data["order"]
-    if order is not None:
-        if not isinstance(order, list) or sorted(order) != sorted(fmu_tables):
-            problems.append(f"{where}: coupling.order must list every FMU instance once: {', '.join(fmu_tables)}; got {order!r}")
+    if order is not None and (not isinstance(order, list) or sorted(order) != sorted(fmu_tables)):
+        problems.append(f"{where}: coupling.order must list every FMU instance once: {', '.join(fmu_tables)}; got {order!r}")
 
     log_data = data.get("log", {})
     for key in log_data:

@@ -79,7 +79,7 @@ def run_verify(args) -> int:
     import json
     import sys
 
-    from orchestrator.cli import load_from_args
+    from orchestrator.cli import open_from_args
     from railway.verification import verify
 
     overrides = list(args.set)
@@ -89,7 +89,8 @@ def run_verify(args) -> int:
         if value is not None:
             overrides.append(f"coupling.{key}={json.dumps(value)}")
     args.set = overrides
-    result = verify(load_from_args(args))
+    with open_from_args(args) as scenario:
+        result = verify(scenario)
     print(result.line())
     if result.max_force_error > args.tol:
         print(f"verification failed: max_force_error {result.max_force_error:.3g} > tol {args.tol:g}", file=sys.stderr)
