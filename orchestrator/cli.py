@@ -249,15 +249,20 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-_show_other_warning = warnings.showwarning
+@contextmanager
+def _input_warnings_as_lines():
+    """Input warnings print as one line for the user; other warnings as Python shows them."""
+    with warnings.catch_warnings():
+        show_other = warnings.showwarning
 
+        def show(message, category, filename, lineno, file=None, line=None):
+            if issubclass(category, InputWarning):
+                print(f"railcosim: warning: {message}", file=sys.stderr)
+            else:
+                show_other(message, category, filename, lineno, file, line)
 
-def _show_warning(message, category, filename, lineno, file=None, line=None):
-    """Input warnings as one line for the user; other warnings as Python shows them."""
-    if issubclass(category, InputWarning):
-        print(f"railcosim: warning: {message}", file=sys.stderr)
-    else:
-        _show_other_warning(message, category, filename, lineno, file, line)
+        warnings.showwarning = show
+        yield
 
 
 def _terminate(signum, frame):
@@ -274,9 +279,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     signal.signal(signal.SIGTERM, _terminate)
-    warnings.showwarning = _show_warning
     try:
-        return args.func(args)
+        with _input_warnings_as_lines():
+            return args.func(args)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

@@ -158,18 +158,19 @@ def open_scenario(path: str | Path | None = None, **options) -> Iterator[Scenari
 
 def apply_overrides(data: dict, file: Path, overrides: list[str] = (), track: str | None = None,
                     stop_time: float | None = None, out: str | Path | None = None) -> None:
-    """The command-line overrides applied to scenario ``data`` read from ``file``, in place."""
+    """The command-line overrides applied to scenario ``data`` read from ``file``, in place. --track comes
+    first, so that --set can give parameters of the new track model."""
+    if track is not None:
+        fmus = data.setdefault("fmus", {})
+        if "track" not in fmus:
+            raise ScenarioError([f"{file}: --track given but the scenario has no [fmus.track] instance to replace"])
+        fmus["track"] = {"fmu": track}  # a different track model: its own defaults, not the old parameters
     for assignment in overrides:
         apply_override(data, assignment)
     if stop_time is not None:
         data.setdefault("simulation", {})["stop_time"] = stop_time
     if out is not None:
         data.setdefault("log", {})["path"] = str(out)
-    if track is not None:
-        fmus = data.setdefault("fmus", {})
-        if "track" not in fmus:
-            raise ScenarioError([f"{file}: --track given but the scenario has no [fmus.track] instance to replace"])
-        fmus["track"] = {"fmu": track}  # a different track model: its own defaults, not the old parameters
 
 
 def parse_scenario(data: dict, file: Path, text: str = "") -> Scenario:

@@ -120,15 +120,17 @@ def test_every_coupling_and_log_setting_round_trips_in_the_annotation(tmp_path, 
 
 # ------------------------------------------------------------------ the standard, checked independently
 
-def test_archive_meets_the_ssp_1_0_standard(reference, tmp_path):
-    scenario, ssp, _, _ = reference
+def check_ssp_1_0(ssp: Path, folder: Path) -> etree._Element:
+    """Assert what SSP 1.0 requires of an archive: the schemas, and the rules of the standard's text that the
+    schemas do not encode. Returns the SSD root."""
     with zipfile.ZipFile(ssp) as zf:
         names = zf.namelist()
-        zf.extractall(tmp_path)
+        zf.extractall(folder)
     assert names[0] == "SystemStructure.ssd" and all(not n.startswith("/") and ".." not in n for n in names)
-    ssd_tree = etree.parse(str(tmp_path / "SystemStructure.ssd"))
+    ssd_tree = etree.parse(str(folder / "SystemStructure.ssd"))
     schema = etree.XMLSchema(etree.parse(str(SCHEMAS / "SystemStructureDescription.xsd")))
     assert schema.validate(ssd_tree), schema.error_log
+    ssv_schema = etree.XMLSchema(etree.parse(str(SCHEMAS / "SystemStructureParameterValues.xsd")))
     root = ssd_tree.getroot()
     assert root.tag == f"{{{SSD}}}SystemStructureDescription" and root.get("version") == "1.0"
     units = {u.get("name") for u in root.findall("ssd:Units/ssc:Unit", NS)}
@@ -142,8 +144,7 @@ def test_archive_meets_the_ssp_1_0_standard(reference, tmp_path):
         assert component.get("type") == "application/x-fmu-sharedlibrary"
         source = urllib.parse.urlsplit(component.get("source"))
         assert not source.scheme and not source.netloc and source.path.startswith("resources/")
-        fmu = tmp_path / urllib.parse.unquote(source.path)
-        md = fmpy.read_model_description(str(fmu))
+        md = fmpy.read_model_description(str(folder / urllib.parse.unquote(source.path)))
         assert md.coSimulation is not None
         variables = {v.name: v for v in md.modelVariables}
         connector_names = []
@@ -153,13 +154,12 @@ def test_archive_meets_the_ssp_1_0_standard(reference, tmp_path):
             (typed,) = [t for t in c if etree.QName(t).namespace == SSC]
             assert etree.QName(typed).localname == var.type
             assert typed.get("unit") is None or typed.get("unit") in units  # units are declared in the SSD
-            assert typed.get("name") is None or typed.get("name") in enumerations
+            assert (typed.get("name") in enumerations) if var.type == "Enumeration" else typed.get("name") is None
             connector_names.append(c.get("name"))
             kinds[(name, c.get("name"))] = c.get("kind")
         assert len(connector_names) == len(set(connector_names))
         for binding in component.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
-            ssv_tree = etree.parse(str(tmp_path / urllib.parse.unquote(binding.get("source"))))
-            ssv_schema = etree.XMLSchema(etree.parse(str(SCHEMAS / "SystemStructureParameterValues.xsd")))
+            ssv_tree = etree.parse(str(folder / urllib.parse.unquote(binding.get("source"))))
             assert ssv_schema.validate(ssv_tree), ssv_schema.error_log
             params = ssv_tree.getroot().findall("ssv:Parameters/ssv:Parameter", NS)
             assert len({p.get("name") for p in params}) == len(params)
@@ -167,7 +167,7 @@ def test_archive_meets_the_ssp_1_0_standard(reference, tmp_path):
                 var = variables[p.get("name")]
                 (typed,) = list(p)
                 assert var.causality == "parameter" and etree.QName(typed).localname == var.type
-    assert len(element_names) == len(set(element_names)) == len(scenario.fmus)
+    assert len(element_names) == len(set(element_names))
     fed = set()
     for conn in system.findall("ssd:Connections/ssd:Connection", NS):
         start = (conn.get("startElement"), conn.get("startConnector"))
@@ -176,10 +176,18 @@ def test_archive_meets_the_ssp_1_0_standard(reference, tmp_path):
         assert end not in fed
         fed.add(end)
     experiment = root.find("ssd:DefaultExperiment", NS)
-    assert float(experiment.get("startTime")) == 0.0 and float(experiment.get("stopTime")) == STOP
+    assert float(experiment.get("startTime")) < float(experiment.get("stopTime"))
     (annotation,) = experiment.findall("ssd:Annotations/ssc:Annotation", NS)
     assert annotation.get("type") == "org.railcosim.scenario"  # reverse domain name, as the standard asks
     assert all(etree.QName(child).namespace not in NS.values() for child in annotation)
+    return root
+
+
+def test_archive_meets_the_ssp_1_0_standard(reference, tmp_path):
+    scenario, ssp, _, _ = reference
+    root = check_ssp_1_0(ssp, tmp_path)
+    assert len(root.findall("ssd:System/ssd:Elements/ssd:Component", NS)) == len(scenario.fmus)
+    assert float(root.find("ssd:DefaultExperiment", NS).get("stopTime")) == STOP
 
 
 def test_fmpy_reads_our_ssp(reference):
@@ -315,6 +323,84 @@ def test_cli_export_validate_run(tmp_path, capsys, built_fmus):
     assert main(["inspect", str(log)]) == 0
     text = capsys.readouterr().out
     assert "sys.ssp/SystemStructure.ssd" in text and "aitken" in text
+
+
+# ------------------------------------------------------------------ units, every type, FMU default step
+
+UNITS = {"m": 'm="1"', "m/s": 'm="1" s="-1"', "N": 'kg="1" m="1" s="-2"'}
+PORT_UNITS = {"wheel[*].x": "m", "wheel[*].Fz": "N", "rail[*].z": "m", "rail[*].vz": "m/s"}
+
+
+def annotated_track(built: Path, out: Path) -> Path:
+    """The built lumped track with what FMI 2.0 can say and railcosim's FMUs do not (yet): unit definitions on
+    its ports, a DefaultExperiment stepSize, and Integer, Boolean and Enumeration parameters (declared only:
+    for export and reading, never run)."""
+    with zipfile.ZipFile(built) as zf:
+        members = {n: zf.read(n) for n in zf.namelist()}
+    md = etree.fromstring(members["modelDescription.xml"])
+    cosim = md.find("CoSimulation")
+    defs = etree.fromstring("<UnitDefinitions>" + "".join(f'<Unit name="{u}"><BaseUnit {b}/></Unit>' for u, b in
+                                                          UNITS.items()) + "</UnitDefinitions>")
+    types = etree.fromstring('<TypeDefinitions><SimpleType name="Pad"><Enumeration><Item name="soft" value="1"/>'
+                             '<Item name="stiff" value="2"/></Enumeration></SimpleType></TypeDefinitions>')
+    cosim.addnext(defs)
+    defs.addnext(types)
+    md.find("LogCategories").addnext(etree.fromstring('<DefaultExperiment stepSize="5e-05"/>'))
+    variables = md.find("ModelVariables")
+    for var in variables:
+        for pattern, unit in PORT_UNITS.items():
+            head, tail = pattern.split("[*]")
+            if var.get("name").startswith(head + "[") and var.get("name").endswith(tail):
+                var.find("Real").set("unit", unit)
+    vr = max(int(v.get("valueReference")) for v in variables) + 1
+    for k, (name, typed) in enumerate((("pad_count", '<Integer start="1"/>'), ("pad_on", '<Boolean start="true"/>'),
+                                       ("pad", '<Enumeration declaredType="Pad" start="1"/>'))):
+        var = etree.fromstring(f'<ScalarVariable name="{name}" valueReference="{vr + k}" causality="parameter" '
+                               f'variability="fixed">{typed}</ScalarVariable>')
+        variables.insert(0, var)
+    members["modelDescription.xml"] = etree.tostring(md, xml_declaration=True, encoding="UTF-8")
+    with zipfile.ZipFile(out, "w") as zf:
+        for name, content in members.items():
+            zf.writestr(name, content)
+    return out
+
+
+def test_units_and_every_parameter_type_round_trip(tmp_path, built_fmus):
+    track = annotated_track(built_fmus["lumped_periodic"], tmp_path / "annotated_track.fmu")
+    scenario = load_scenario(stop_time=0.001, track=str(track), overrides=[
+        "fmus.track.parameters.pad_count=3", "fmus.track.parameters.pad_on=false", "fmus.track.parameters.pad=2"])
+    export_ssp(scenario, tmp_path / "units.ssp")
+    root = check_ssp_1_0(tmp_path / "units.ssp", tmp_path / "unpacked")
+    declared = {u.get("name"): dict(u.find("ssc:BaseUnit", NS).attrib) for u in root.findall("ssd:Units/ssc:Unit", NS)}
+    assert declared == {"m": {"m": "1"}, "N": {"kg": "1", "m": "1", "s": "-2"}, "m/s": {"m": "1", "s": "-1"}}
+    connector = root.find("ssd:System/ssd:Elements/ssd:Component[@name='track']/ssd:Connectors/"
+                          "ssd:Connector[@name='rail[1].vz']/ssc:Real", NS)
+    assert connector.get("unit") == "m/s"
+    ssv = (tmp_path / "unpacked" / "resources" / "track.ssv").read_text()
+    assert '<ssv:Enumeration value="stiff" name="Pad"/>' in ssv and '<ssv:Boolean value="false"/>' in ssv
+    with open_ssp(tmp_path / "units.ssp") as back:
+        assert back.fmus["track"].parameters == {"pad_count": 3, "pad_on": False, "pad": 2}
+
+
+def test_without_annotation_the_step_is_the_fmus_default_experiment(other_tool_files, tmp_path, built_fmus):
+    track = annotated_track(built_fmus["lumped_periodic"], tmp_path / "annotated_track.fmu")
+    ssp = write_ssp(tmp_path / "other.ssp", other_tool_files | {"resources/lumped_periodic.fmu": track})
+    with pytest.warns(InputWarning), open_ssp(ssp) as scenario:
+        assert scenario.step_ns == 50_000  # the smallest DefaultExperiment stepSize of the FMUs (here the track's)
+
+
+def test_a_unit_conversion_is_refused(other_tool_files, tmp_path, built_fmus):
+    track = annotated_track(built_fmus["lumped_periodic"], tmp_path / "annotated_track.fmu")
+    ssd = other_tool_ssd().replace('<ssd:Connector name="rail[1].z" kind="output"><ssc:Real/>',
+                                   '<ssd:Connector name="rail[1].z" kind="output"><ssc:Real unit="mm"/>')
+    ssd = ssd.replace("<ssd:DefaultExperiment", '<ssd:Units><ssc:Unit name="mm"><ssc:BaseUnit m="1" factor="0.001"/>'
+                                                '</ssc:Unit></ssd:Units><ssd:DefaultExperiment')
+    ssp = write_ssp(tmp_path / "mm.ssp", other_tool_files | {"resources/lumped_periodic.fmu": track,
+                                                             "SystemStructure.ssd": ssd})
+    with pytest.warns(InputWarning), pytest.raises(ScenarioError, match=r"Connector 'rail\[1\]\.z': unit 'mm' differs "
+                                                                       r"from the FMU variable's unit 'm'"):
+        with open_ssp(ssp):
+            pass
 
 
 # ------------------------------------------------------------------ bad SSPs
