@@ -164,7 +164,8 @@ def apply_overrides(data: dict, file: Path, overrides: list[str] = (), track: st
         fmus = data.setdefault("fmus", {})
         if "track" not in fmus:
             raise ScenarioError([f"{file}: --track given but the scenario has no [fmus.track] instance to replace"])
-        fmus["track"] = {"fmu": track}  # a different track model: its own defaults, not the old parameters
+        # a different track model: its own defaults, not the old parameters; a path is relative to the working directory
+        fmus["track"] = {"fmu": str(Path(track).resolve()) if track.endswith(".fmu") else track}
     for assignment in overrides:
         apply_override(data, assignment)
     if stop_time is not None:

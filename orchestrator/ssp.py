@@ -42,7 +42,6 @@ FMU_TYPE = "application/x-fmu-sharedlibrary"
 PARAMETER_SET_TYPE = "application/x-ssp-parameter-set"
 ANNOTATION_TYPE = "org.railcosim.scenario"
 ANNOTATION_NS = "urn:org.railcosim:ssp:scenario:1"
-TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")
 CONNECTOR_KINDS = ("input", "output", "parameter", "calculatedParameter")
 TRANSFORMATIONS = ("LinearTransformation", "BooleanMappingTransformation", "IntegerMappingTransformation",
                    "EnumerationMappingTransformation")
@@ -127,6 +126,7 @@ def _xml(root) -> bytes:
 
 
 def _ssv_value(var, value) -> str:
+    """A parameter value as the .ssv writes it: xs:double, xs:int, xs:boolean, an enumeration item name, text."""
     if var.type == "Real":
         return _xs_double(value)
     if var.type == "Integer":
@@ -135,42 +135,11 @@ def _ssv_value(var, value) -> str:
         return "true" if value else "false"
     if var.type == "Enumeration":
         names = {v: k for k, v in _enumeration_items(var).items()}
-        return names.get(int(value), str(value))
+        if int(value) not in names:
+            raise ValueError(f"{value!r} is not a value of the enumeration {var.declaredType.name}: "
+                             + ", ".join(f"{k} = {v}" for v, k in names.items()))
+        return names[int(value)]
     return str(value)
-
-
-def _parameter_set(scenario: Scenario, instance: str, variables: dict, files: dict[str, bytes]) -> bytes:
-    """The .ssv of one component; file parameters are packed under resources/ and name their archive path."""
-    root = etree.Element(_q("ssv", "ParameterSet"), nsmap={"ssv": NS["ssv"]},
-                         version="1.0", name=instance)
-    parameters = etree.SubElement(root, _q("ssv", "Parameters"))
-    for pname, value in scenario.fmus[instance].parameters.items():
-        var = variables[pname]
-        if var.type == "String" and pname.endswith("file") and value:
-            try:
-                value = _add_file(files, Path(value).name, Path(value).read_bytes())
-            except OSError as exc:
-                raise ScenarioError([f"{scenario.file}: fmus.{instance}.parameters.{pname}: "
-                                     + f"cannot pack the file into the SSP: {exc}"]) from None
-        p = etree.SubElement(parameters, _q("ssv", "Parameter"), name=pname)
-        typed = etree.SubElement(p, _q("ssv", var.type), value=_ssv_value(var, value))
-        if var.type == "Enumeration" and var.declaredType is not None:
-            typed.set("name", var.declaredType.name)
-    return _xml(root)
-
-
-def _connector_type(connector, md, var, units: dict, enumerations: dict) -> None:
-    """The ssc type element of a connector; its unit and enumeration are declared once in the SSD."""
-    typed = etree.SubElement(connector, _q("ssc", var.type))
-    if var.type == "Real":
-        unit, definition = _unit_of(md, var)
-        if unit is not None and definition is not None:
-            if units.setdefault(unit, definition) != definition:
-                raise ScenarioError([f"two FMUs define the unit '{unit}' differently: {units[unit]} and {definition}"])
-            typed.set("unit", unit)
-    elif var.type == "Enumeration" and var.declaredType is not None:
-        typed.set("name", var.declaredType.name)
-        enumerations.setdefault(var.declaredType.name, _enumeration_items(var))
 
 
 def _settings_toml(scenario: Scenario) -> str:
@@ -185,10 +154,119 @@ def _settings_toml(scenario: Scenario) -> str:
                           "coupling": table(scenario.coupling), "log": table(scenario.log, skip=("path",))})
 
 
+class _SspWriter:
+    """Builds SystemStructure.ssd and the archive's other files for one scenario."""
+
+    def __init__(self, scenario: Scenario, paths: dict[str, Path], mds: dict, connections: list[tuple]):
+        from importlib import metadata
+
+        self.scenario, self.paths, self.mds, self.connections = scenario, paths, mds, connections
+        self.files: dict[str, bytes] = {}  # archive name -> content, resources only
+        self.units: dict[str, tuple] = {}
+        self.enumerations: dict[str, dict[str, int]] = {}
+        self.root = etree.Element(_q("ssd", "SystemStructureDescription"), nsmap={"ssd": NS["ssd"], "ssc": NS["ssc"]},
+                                  version="1.0", name=scenario.name,
+                                  generationTool=f"railcosim {metadata.version('railcosim')}")
+
+    def write(self) -> dict[str, bytes]:
+        """Every file of the archive, SystemStructure.ssd first."""
+        system = etree.SubElement(self.root, _q("ssd", "System"), name=self.scenario.name)
+        elements = etree.SubElement(system, _q("ssd", "Elements"))
+        for name in self.scenario.fmus:
+            self.component(elements, name)
+        if self.connections:
+            node = etree.SubElement(system, _q("ssd", "Connections"))
+            for src, output, dst, inp in self.connections:
+                etree.SubElement(node, _q("ssd", "Connection"), startElement=src, startConnector=output,
+                                 endElement=dst, endConnector=inp)
+        self.declarations()
+        self.experiment()
+        return {SSD_NAME: _xml(self.root), **self.files}
+
+    def component(self, elements, name: str) -> None:
+        """A Component: the FMU under resources/, its connectors, and a binding to its parameter set."""
+        entry, md, path = self.scenario.fmus[name], self.mds[name], self.paths[name]
+        source = _add_file(self.files, path.name, path.read_bytes())
+        component = etree.SubElement(elements, _q("ssd", "Component"), name=name, type=FMU_TYPE, source=_uri(source),
+                                     implementation="CoSimulation")
+        connected = {inp for _, _, dst, inp in self.connections if dst == name}
+        ports = [v for v in md.modelVariables if v.causality == "output" or (v.causality == "input" and v.name in connected)
+                 or (v.causality == "parameter" and v.name in entry.parameters)]
+        if ports:
+            connectors = etree.SubElement(component, _q("ssd", "Connectors"))
+            for var in ports:
+                connector = etree.SubElement(connectors, _q("ssd", "Connector"), name=var.name, kind=var.causality)
+                if var.description:
+                    connector.set("description", var.description)
+                self.connector_type(connector, md, var)
+        if entry.parameters:
+            ssv = self.parameter_set(name, {v.name: v for v in md.modelVariables})
+            binding = etree.SubElement(etree.SubElement(component, _q("ssd", "ParameterBindings")),
+                                       _q("ssd", "ParameterBinding"), type=PARAMETER_SET_TYPE)
+            binding.set("source", _uri(_add_file(self.files, f"{name}.ssv", ssv)))
+
+    def connector_type(self, connector, md, var) -> None:
+        """The ssc type element of a connector; its unit and enumeration are declared once in the SSD."""
+        typed = etree.SubElement(connector, _q("ssc", var.type))
+        if var.type == "Real":
+            unit, definition = _unit_of(md, var)
+            if unit is not None and definition is not None:
+                if self.units.setdefault(unit, definition) != definition:
+                    raise ScenarioError([f"{self.scenario.file}: two FMUs define the unit '{unit}' differently: "
+                                         + f"{self.units[unit]} and {definition}"])
+                typed.set("unit", unit)
+        elif var.type == "Enumeration" and var.declaredType is not None:
+            typed.set("name", var.declaredType.name)
+            self.enumerations.setdefault(var.declaredType.name, _enumeration_items(var))
+
+    def parameter_set(self, instance: str, variables: dict) -> bytes:
+        """The .ssv of one component; file parameters are packed under resources/ and name their archive path."""
+        root = etree.Element(_q("ssv", "ParameterSet"), nsmap={"ssv": NS["ssv"]}, version="1.0", name=instance)
+        parameters = etree.SubElement(root, _q("ssv", "Parameters"))
+        for pname, value in self.scenario.fmus[instance].parameters.items():
+            var = variables[pname]
+            try:
+                if var.type == "String" and pname.endswith("file") and value:
+                    value = _add_file(self.files, Path(value).name, Path(value).read_bytes())
+                text = _ssv_value(var, value)
+            except (OSError, ValueError) as exc:
+                raise ScenarioError([f"{self.scenario.file}: fmus.{instance}.parameters.{pname}: {exc}"]) from None
+            typed = etree.SubElement(etree.SubElement(parameters, _q("ssv", "Parameter"), name=pname),
+                                     _q("ssv", var.type), value=text)
+            if var.type == "Enumeration":
+                typed.set("name", var.declaredType.name)
+        return _xml(root)
+
+    def declarations(self) -> None:
+        """The Enumerations and Units that connectors reference."""
+        if self.enumerations:
+            node = etree.SubElement(self.root, _q("ssd", "Enumerations"))
+            for enum_name, items in self.enumerations.items():
+                enum = etree.SubElement(node, _q("ssc", "Enumeration"), name=enum_name)
+                for item, value in items.items():
+                    etree.SubElement(enum, _q("ssc", "Item"), name=item, value=str(value))
+        if self.units:
+            node = etree.SubElement(self.root, _q("ssd", "Units"))
+            for unit, definition in self.units.items():
+                base = dict(zip(BASE_UNIT_KEYS, definition))
+                attrs = {k: str(int(base[k])) for k in BASE_UNIT_KEYS[:8] if base[k]}
+                attrs |= {k: _xs_double(base[k]) for k, default in (("factor", 1.0), ("offset", 0.0))
+                          if base[k] != default}
+                etree.SubElement(etree.SubElement(node, _q("ssc", "Unit"), name=unit), _q("ssc", "BaseUnit"), **attrs)
+
+    def experiment(self) -> None:
+        """DefaultExperiment with the start and stop times and the railcosim annotation."""
+        s = self.scenario
+        experiment = etree.SubElement(self.root, _q("ssd", "DefaultExperiment"),
+                                      startTime=_xs_double(s.start_ns / NS_PER_S), stopTime=_xs_double(s.stop_ns / NS_PER_S))
+        annotation = etree.SubElement(etree.SubElement(experiment, _q("ssd", "Annotations")), _q("ssc", "Annotation"),
+                                      type=ANNOTATION_TYPE)
+        body = etree.SubElement(annotation, f"{{{ANNOTATION_NS}}}Scenario", nsmap={"railcosim": ANNOTATION_NS})
+        body.text = "\n" + _settings_toml(s)
+
+
 def export_ssp(scenario: Scenario, out: str | Path) -> ExportSummary:
     """Write ``scenario`` as an SSP 1.0 archive at ``out`` (a .ssp file, replaced only once complete)."""
-    from importlib import metadata
-
     from orchestrator.execution import resolve_fmu_paths
     from orchestrator.wiring import resolve_wiring
 
@@ -198,64 +276,11 @@ def export_ssp(scenario: Scenario, out: str | Path) -> ExportSummary:
     paths = resolve_fmu_paths(scenario)
     mds = {name: _model_description(path) for name, path in paths.items()}
     wiring = resolve_wiring(scenario, mds)  # checks every connection and parameter against the FMUs
-    connected = {(dst, inp) for _, _, dst, inp in wiring.connections}
-    files: dict[str, bytes] = {}
-    units: dict[str, tuple] = {}
-    enumerations: dict[str, dict[str, int]] = {}
-
-    root = etree.Element(_q("ssd", "SystemStructureDescription"), nsmap={"ssd": NS["ssd"], "ssc": NS["ssc"]},
-                         version="1.0", name=scenario.name, generationTool=f"railcosim {metadata.version('railcosim')}")
-    system = etree.SubElement(root, _q("ssd", "System"), name=scenario.name)
-    elements = etree.SubElement(system, _q("ssd", "Elements"))
-    n_parameters = 0
-    for name, entry in scenario.fmus.items():
-        md = mds[name]
-        source = _add_file(files, paths[name].name, paths[name].read_bytes())
-        component = etree.SubElement(elements, _q("ssd", "Component"), name=name, type=FMU_TYPE, source=_uri(source),
-                                     implementation="CoSimulation")
-        ports = [v for v in md.modelVariables if v.causality == "output"
-                 or (v.causality == "input" and (name, v.name) in connected)
-                 or (v.causality == "parameter" and v.name in entry.parameters)]
-        if ports:
-            connectors = etree.SubElement(component, _q("ssd", "Connectors"))
-            for var in ports:
-                connector = etree.SubElement(connectors, _q("ssd", "Connector"), name=var.name, kind=var.causality)
-                if var.description:
-                    connector.set("description", var.description)
-                _connector_type(connector, md, var, units, enumerations)
-        if entry.parameters:
-            ssv = _parameter_set(scenario, name, {v.name: v for v in md.modelVariables}, files)
-            binding = etree.SubElement(etree.SubElement(component, _q("ssd", "ParameterBindings")),
-                                       _q("ssd", "ParameterBinding"), type=PARAMETER_SET_TYPE)
-            binding.set("source", _uri(_add_file(files, f"{name}.ssv", ssv)))
-            n_parameters += len(entry.parameters)
-    if wiring.connections:
-        connections = etree.SubElement(system, _q("ssd", "Connections"))
-        for src, output, dst, inp in wiring.connections:
-            etree.SubElement(connections, _q("ssd", "Connection"), startElement=src, startConnector=output,
-                             endElement=dst, endConnector=inp)
-    if enumerations:
-        node = etree.SubElement(root, _q("ssd", "Enumerations"))
-        for enum_name, items in enumerations.items():
-            enum = etree.SubElement(node, _q("ssc", "Enumeration"), name=enum_name)
-            for item, value in items.items():
-                etree.SubElement(enum, _q("ssc", "Item"), name=item, value=str(value))
-    if units:
-        node = etree.SubElement(root, _q("ssd", "Units"))
-        for unit, definition in units.items():
-            base = dict(zip(BASE_UNIT_KEYS, definition))
-            attrs = {k: str(int(base[k])) for k in BASE_UNIT_KEYS[:8] if base[k]}
-            attrs |= {k: _xs_double(base[k]) for k, default in (("factor", 1.0), ("offset", 0.0)) if base[k] != default}
-            etree.SubElement(etree.SubElement(node, _q("ssc", "Unit"), name=unit), _q("ssc", "BaseUnit"), **attrs)
-    experiment = etree.SubElement(root, _q("ssd", "DefaultExperiment"), startTime=_xs_double(scenario.start_ns / NS_PER_S),
-                                  stopTime=_xs_double(scenario.stop_ns / NS_PER_S))
-    annotation = etree.SubElement(etree.SubElement(experiment, _q("ssd", "Annotations")), _q("ssc", "Annotation"),
-                                  type=ANNOTATION_TYPE)
-    etree.SubElement(annotation, f"{{{ANNOTATION_NS}}}Scenario", nsmap={"railcosim": ANNOTATION_NS}).text = \
-        "\n" + _settings_toml(scenario)
-    _write_archive(out, {SSD_NAME: _xml(root), **files})
-    return ExportSummary(out, len(scenario.fmus), len(wiring.connections), n_parameters,
-                         sum(1 for f in files if not f.endswith((".fmu", ".ssv"))))
+    files = _SspWriter(scenario, paths, mds, wiring.connections).write()
+    _write_archive(out, files)
+    return ExportSummary(out, len(scenario.fmus), len(wiring.connections),
+                         sum(len(e.parameters) for e in scenario.fmus.values()),
+                         sum(1 for f in files if f != SSD_NAME and not f.endswith((".fmu", ".ssv"))))
 
 
 def _write_archive(out: Path, files: dict[str, bytes]) -> None:

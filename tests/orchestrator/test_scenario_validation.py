@@ -87,13 +87,24 @@ def test_set_and_track_overrides():
 def test_cli_reports_user_errors_without_traceback(tmp_path):
     bad = write(tmp_path, "[simulation]\nstop_time = 0.1\nstep = 0\n")
     proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "validate", str(bad)],
-                          capture_output=True, text=True)
+                          check=False, capture_output=True, text=True)
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert "simulation.step must be positive" in proc.stderr and "no FMUs" in proc.stderr
 
 
 def test_validate_command_accepts_the_default_scenario(built_fmus):
-    proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "validate"], capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "validate"], check=False, capture_output=True,
+                          text=True)
     assert proc.returncode == 0, proc.stderr
     assert "valid: 3 FMUs, 36 connections, 3000 steps" in proc.stdout
+
+
+def test_track_path_is_relative_to_the_working_directory_and_set_parametrises_it(tmp_path, monkeypatch, built_fmus):
+    import shutil
+
+    shutil.copy(built_fmus["winkler"], tmp_path / "my_track.fmu")
+    monkeypatch.chdir(tmp_path)
+    scenario = load_scenario(track="my_track.fmu", overrides=["fmus.track.parameters.rail_mass_per_m_kg=60.0"])
+    assert scenario.fmus["track"].path == tmp_path / "my_track.fmu"
+    assert scenario.fmus["track"].parameters == {"rail_mass_per_m_kg": 60.0}  # --set applies after --track

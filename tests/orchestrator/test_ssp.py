@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import tempfile
 import urllib.parse
+import warnings
 import zipfile
 from pathlib import Path
 
@@ -299,14 +300,14 @@ def test_ssp_of_another_tool_runs_like_the_same_scenario_in_toml(reference, othe
     ssp = write_ssp(tmp_path / "other.ssp", other_tool_files)
     fmpy.ssp.ssd.read_ssd(str(ssp), validate=True)  # an independent reader accepts it as SSP 1.0
     with pytest.raises(ScenarioError, match="no step size.*--set simulation.step"), \
-            pytest.warns(InputWarning, match="not_a_parameter_of_the_fmu.*matches no FMU variable"):
-        with open_ssp(ssp):
-            pass
-    with pytest.warns(InputWarning, match="ignored, as SSP 1.0 specifies"), \
+            pytest.warns(InputWarning, match="not_a_parameter_of_the_fmu.*matches no FMU variable"), open_ssp(ssp):
+        pass
+    with warnings.catch_warnings(record=True) as caught, \
             open_scenario(ssp, overrides=["simulation.step=1e-4", "log.enabled=false"]) as scenario:
         assert scenario.coupling.algorithm == "implicit"  # no annotation: the defaults
         assert scenario.fmus["track"].source == "resources/lumped_periodic.fmu"
         got = run(scenario)
+    assert any(w.category is InputWarning and "ignored, as SSP 1.0 specifies" in str(w.message) for w in caught)
     expected, got = signals(memory), signals(got)
     assert set(got) == set(expected)
     assert [k for k in expected if got[k] != expected[k]] == []  # the same system gives the same signals
@@ -397,10 +398,9 @@ def test_a_unit_conversion_is_refused(other_tool_files, tmp_path, built_fmus):
                                                 '</ssc:Unit></ssd:Units><ssd:DefaultExperiment')
     ssp = write_ssp(tmp_path / "mm.ssp", other_tool_files | {"resources/lumped_periodic.fmu": track,
                                                              "SystemStructure.ssd": ssd})
-    with pytest.warns(InputWarning), pytest.raises(ScenarioError, match=r"Connector 'rail\[1\]\.z': unit 'mm' differs "
-                                                                       r"from the FMU variable's unit 'm'"):
-        with open_ssp(ssp):
-            pass
+    expected = r"Connector 'rail\[1\]\.z': unit 'mm' differs from the FMU variable's unit 'm'"
+    with pytest.warns(InputWarning), pytest.raises(ScenarioError, match=expected), open_ssp(ssp):
+        pass
 
 
 # ------------------------------------------------------------------ bad SSPs
@@ -414,8 +414,8 @@ BAD = {
     "connector the FMU does not have": (
         lambda f: f | {"SystemStructure.ssd": other_tool_ssd(
             track_connectors='<ssd:Connector name="rail[9].z" kind="output"/>')},
-        "SystemStructure.ssd:7: Component 'track' Connector 'rail[9].z': the FMU resources/lumped_periodic.fmu "
-        "has no variable 'rail[9].z'"),
+        "SystemStructure.ssd:7: Component 'track' Connector 'rail[9].z': the FMU resources/lumped_periodic.fmu has "
+        + "no variable 'rail[9].z'"),
     "malformed XML": (lambda f: f | {"SystemStructure.ssd": other_tool_ssd()[:-40]},
                       "SystemStructure.ssd: not well-formed XML"),
     "schema violation": (lambda f: f | {"SystemStructure.ssd": other_tool_ssd(
