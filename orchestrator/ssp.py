@@ -391,12 +391,14 @@ class _SspReader:
             tree = etree.parse(str(file), parser)
         except etree.XMLSyntaxError as exc:
             raise ScenarioError([f"{self.archive}: {name}: not well-formed XML: {exc}"]) from None
-        return self.validate(tree, name, schema) and tree.getroot()
+        self.validate(tree, name, schema)
+        return tree.getroot()
 
-    def validate(self, tree, name: str, schema: str) -> bool:
+    def validate(self, tree, name: str, schema: str) -> None:
+        """Raise, listing the schema's complaints, unless ``tree`` (from file ``name``) is valid SSP 1.0."""
         validator = _schema(schema)
         if validator.validate(tree):
-            return True
+            return
         raise ScenarioError([f"{self.archive}: {name}:{e.line}: not valid SSP 1.0 ({schema}): {e.message}"
                              for e in list(validator.error_log)[:20]])
 
