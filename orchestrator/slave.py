@@ -7,22 +7,49 @@ Lifecycle (enforced; a call out of order raises RuntimeError):
 ``do_step`` with ``set_inputs``/``get_outputs``/state calls -> ``close`` (terminate and
 freeInstance; idempotent, safe on every path). Any mock with the same methods serves the
 coupling algorithms.
+
+Ports are Real, Integer, Enumeration or Boolean variables; the master holds all of them as float64
+(Booleans 0/1) and converts at this boundary. The per-step calls (get/set, doStep, FMU state) go
+straight to the FMU's C functions on preallocated buffers, their status checked here; fmpy serves the
+rest (loading, instantiation, setup). A ``doStep`` that returns fmi2Discard is asked for
+``fmi2Terminated``: a termination the FMU requests ends the run (SimulationTerminated), anything else
+is an FmuError with the FMU's own messages.
 """
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import shutil
 import sys
 import time
+import xml.etree.ElementTree as ET
 from ctypes import byref
 from pathlib import Path
 from typing import Protocol
 
 import numpy as np
 
-from orchestrator.errors import FmuError, ScenarioError
+from orchestrator.errors import FmuError, ScenarioError, SimulationTerminated
 
 FMI_STATUS = {0: "fmi2OK", 1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal", 5: "fmi2Pending"}
+FMI2_DISCARD = 2
+FMI2_ERROR = 3
+FMI2_TERMINATED = 3  # fmi2StatusKind fmi2Terminated
+PORT_TYPES = ("Real", "Integer", "Enumeration", "Boolean")  # what the master can connect and log
+
+
+def end_of_step_interpolation(model_description_xml: Path) -> tuple[str, str] | None:
+    """(parameter, value) that makes an FMU take end-of-step input values with interpolation, from its
+    railcosim vendor annotation (``<Tool name="railcosim"><InputInterpolation parameter=… endOfStep=…/>``),
+    or None when it has none (then inputs are held over the step, as FMI says)."""
+    try:
+        root = ET.parse(model_description_xml).getroot()
+    except (OSError, ET.ParseError):
+        return None
+    node = root.find("VendorAnnotations/Tool[@name='railcosim']/InputInterpolation")
+    if node is None or not node.get("parameter") or not node.get("endOfStep"):
+        return None
+    return node.get("parameter"), node.get("endOfStep")
 
 
 def demote_fmu_resource_paths() -> None:
@@ -36,6 +63,26 @@ def demote_fmu_resource_paths() -> None:
     for entry in resources:
         sys.path.remove(entry)
         sys.path.append(entry)
+
+
+class _PortGroup:
+    """Ports of one FMI type: their positions in the master's vector, value references, and a C buffer."""
+
+    CTYPES = {"Real": (ctypes.c_double, np.float64), "Integer": (ctypes.c_int, np.int32),
+              "Boolean": (ctypes.c_int, np.int32)}
+
+    def __init__(self, kind: str, positions: np.ndarray, vrs: list[int]):
+        ctype, dtype = self.CTYPES[kind]
+        self.kind, self.positions, self.n = kind, positions, len(vrs)
+        self.getter, self.setter = f"fmi2Get{kind}", f"fmi2Set{kind}"
+        self.vrs = (ctypes.c_uint * self.n)(*vrs)
+        self.buffer = np.zeros(self.n, dtype=dtype)
+        self.pointer = self.buffer.ctypes.data_as(ctypes.POINTER(ctype))
+
+    def store(self, values: np.ndarray) -> None:
+        """Master values (float64) into the buffer: Integers rounded, Booleans 0/1."""
+        v = values[self.positions]
+        self.buffer[:] = v if self.kind == "Real" else (np.rint(v) if self.kind == "Integer" else v != 0)
 
 
 class CoSimSlave(Protocol):
@@ -73,20 +120,41 @@ class FmuSlave:
         self.variables = {v.name: v for v in md.modelVariables}
         self.sha256 = hashlib.sha256(self.path.read_bytes()).hexdigest()
         self._unzip_dir = fmpy.extract(str(self.path))
+        self.end_of_step_interpolation = end_of_step_interpolation(Path(self._unzip_dir) / "modelDescription.xml")
         self._fmu = None
         self._phase = "loaded"
         self.messages: list[str] = []
+        self.errors_logged = 0  # messages with status fmi2Error or fmi2Fatal so far
         self.seconds_inside = 0.0
-        self._in_vrs = self._out_vrs = None
+        self._inputs: list[_PortGroup] = []
+        self._outputs: list[_PortGroup] = []
         self.input_names: list[str] = []
         self.output_names: list[str] = []
+        self.time = 0.0
 
     # ------------------------------------------------------------ set-up
+    def request_end_of_step_inputs(self) -> bool:
+        """Ask the FMU to take inputs as end-of-step values, interpolated (implicit coupling), if its vendor
+        annotation offers it and the scenario does not set that parameter itself; True if it does so now."""
+        if self.end_of_step_interpolation is None:
+            return False
+        parameter, value = self.end_of_step_interpolation
+        self.parameters.setdefault(parameter, value)
+        return self.parameters[parameter] == value
+
+    def _groups(self, names: list[str]) -> list[_PortGroup]:
+        groups: dict[str, list[int]] = {}
+        for k, n in enumerate(names):
+            kind = "Integer" if self.variables[n].type == "Enumeration" else self.variables[n].type
+            groups.setdefault(kind, []).append(k)
+        return [_PortGroup(kind, np.array(pos, dtype=int), [self.variables[names[k]].valueReference for k in pos])
+                for kind, pos in groups.items()]
+
     def select_ports(self, inputs: list[str], outputs: list[str]) -> None:
-        """The Real inputs the master sets and the outputs it reads, in this order."""
+        """The inputs the master sets and the outputs it reads (of PORT_TYPES), in this order."""
         self.input_names, self.output_names = list(inputs), list(outputs)
-        self._in_vrs = [self.variables[n].valueReference for n in inputs]
-        self._out_vrs = [self.variables[n].valueReference for n in outputs]
+        self._inputs, self._outputs = self._groups(self.input_names), self._groups(self.output_names)
+        self._output_buffer = np.empty(len(self.output_names))
 
     def _logger(self, component, instance_name, status, category, message):
         text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
@@ -94,6 +162,8 @@ class FmuSlave:
         target = self._instances.get(name, self)
         target.messages.append(f"[{FMI_STATUS.get(status, status)}] {text}")
         del target.messages[:-50]
+        if status >= FMI2_ERROR:
+            target.errors_logged += 1
 
     def _call(self, function: str, fn, *args, **kwargs):
         from fmpy.fmi1 import FMICallException
@@ -156,30 +226,67 @@ class FmuSlave:
             raise RuntimeError(f"{self.name}: call not allowed in phase {self._phase} (needs {' or '.join(phases)})")
 
     # ------------------------------------------------------------ exchange
+    def _raw(self, group: _PortGroup, setter: bool) -> None:
+        """One fmi2Get*/fmi2Set* call on the group's preallocated buffers, straight through the FMU's C
+        function (fmpy's per-call wrapper and list conversions cost more than the call itself)."""
+        function = group.setter if setter else group.getter
+        self._check(function, self._c(function, group.vrs, group.n, group.pointer), self.time)
+
     def set_inputs(self, values: np.ndarray) -> None:
         self._require("initialization", "stepping")
-        if self._in_vrs:
-            self._call("fmi2SetReal", self._fmu.setReal, self._in_vrs, list(map(float, values)))
+        for group in self._inputs:
+            group.store(values)
+            self._raw(group, setter=True)
 
     def get_outputs(self) -> np.ndarray:
+        """The outputs, in select_ports order (a new array each call)."""
         self._require("initialization", "stepping")
-        if not self._out_vrs:
-            return np.zeros(0)
-        return np.array(self._call("fmi2GetReal", self._fmu.getReal, self._out_vrs))
+        out = np.empty(len(self.output_names))
+        for group in self._outputs:
+            self._raw(group, setter=False)
+            out[group.positions] = group.buffer
+        return out
+
+    def _c(self, function: str, *args) -> int:
+        """Call the FMU's C function directly (timed); returns its status."""
+        t0 = time.perf_counter()
+        try:
+            return self._fmu._functions[function](self._fmu.component, *args)
+        finally:
+            self.seconds_inside += time.perf_counter() - t0
+
+    def _check(self, function: str, status: int, t: float | None = None) -> None:
+        if status > 1:
+            raise FmuError(self.name, function, FMI_STATUS.get(status, str(status)), self.messages, t)
 
     def do_step(self, t: float, h: float, rollback_possible: bool) -> None:
+        """One communication step; a requested termination raises SimulationTerminated."""
         self._require("stepping")
-        self._call("fmi2DoStep", self._fmu.doStep, t, h, noSetFMUStatePriorToCurrentPoint=not rollback_possible)
+        errors_before = self.errors_logged
+        status = self._c("fmi2DoStep", t, h, 0 if rollback_possible else 1)
+        if status <= 1:
+            self.time = t + h
+            return
+        if status != FMI2_DISCARD:
+            self._check("fmi2DoStep", status, t)
+        terminated = ctypes.c_int(0)
+        if self._c("fmi2GetBooleanStatus", FMI2_TERMINATED, ctypes.byref(terminated)) > 1 or not terminated.value:
+            raise FmuError(self.name, "fmi2DoStep", "fmi2Discard (fmi2Terminated not set)", self.messages, t)
+        if self.errors_logged > errors_before:  # pythonfmu reports every failed step this way
+            raise FmuError(self.name, "fmi2DoStep", "fmi2Discard with an error logged", self.messages, t)
+        raise SimulationTerminated(self.name, t, self.messages)
 
     def get_state(self):
         self._require("stepping")
-        return self._call("fmi2GetFMUstate", self._fmu.getFMUState)
+        state = ctypes.c_void_p()
+        self._check("fmi2GetFMUstate", self._c("fmi2GetFMUstate", ctypes.byref(state)), self.time)
+        return state
 
     def set_state(self, state) -> None:
-        self._call("fmi2SetFMUstate", self._fmu.setFMUState, state)
+        self._check("fmi2SetFMUstate", self._c("fmi2SetFMUstate", state), self.time)
 
     def free_state(self, state) -> None:
-        self._call("fmi2FreeFMUstate", self._fmu.freeFMUState, state)
+        self._check("fmi2FreeFMUstate", self._c("fmi2FreeFMUstate", ctypes.byref(state)), self.time)
 
     # ------------------------------------------------------------ tear-down
     def close(self) -> None:
