@@ -30,7 +30,13 @@ from pathlib import Path, PurePosixPath
 from lxml import etree
 
 from orchestrator.errors import InputWarning, ScenarioError
-from orchestrator.scenario import NS_PER_S, Scenario, apply_overrides, parse_scenario
+from orchestrator.scenario import (
+    CONNECTION_KEYS,
+    NS_PER_S,
+    Scenario,
+    apply_overrides,
+    parse_scenario,
+)
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -46,6 +52,7 @@ CONNECTOR_KINDS = ("input", "output", "parameter", "calculatedParameter")
 TRANSFORMATIONS = ("LinearTransformation", "BooleanMappingTransformation", "IntegerMappingTransformation",
                    "EnumerationMappingTransformation")
 BASE_UNIT_KEYS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset")
+CONNECTION_SETTINGS = CONNECTION_KEYS - {"from", "to"}  # what a Connection's annotation may set
 FIXED_ZIP_TIME = (1980, 1, 1, 0, 0, 0)  # archives are byte-identical for identical content
 
 
@@ -142,25 +149,34 @@ def _ssv_value(var, value) -> str:
     return str(value)
 
 
-def _settings_toml(scenario: Scenario) -> str:
-    """The annotation's TOML: the step, every coupling setting and the log settings but the path."""
-    import tomli_w
-
+def _settings(scenario: Scenario) -> dict:
+    """The scenario annotation: the step, every coupling setting and the log settings but the path."""
     def table(config, skip=()):
         return {f.name: getattr(config, f.name) for f in fields(config)
                 if f.name not in skip and getattr(config, f.name) is not None}
 
-    return tomli_w.dumps({"simulation": {"step": scenario.step_ns / NS_PER_S},
-                          "coupling": table(scenario.coupling), "log": table(scenario.log, skip=("path",))})
+    return {"simulation": {"step": scenario.step_ns / NS_PER_S}, "coupling": table(scenario.coupling),
+            "log": table(scenario.log, skip=("path",))}
+
+
+def _annotate(node, element: str, settings: dict) -> None:
+    """Add the railcosim annotation to an SSD element: a railcosim:<element> holding ``settings`` as TOML."""
+    import tomli_w
+
+    annotation = etree.SubElement(etree.SubElement(node, _q("ssd", "Annotations")), _q("ssc", "Annotation"),
+                                  type=ANNOTATION_TYPE)
+    body = etree.SubElement(annotation, f"{{{ANNOTATION_NS}}}{element}", nsmap={"railcosim": ANNOTATION_NS})
+    body.text = "\n" + tomli_w.dumps(settings)
 
 
 class _SspWriter:
     """Builds SystemStructure.ssd and the archive's other files for one scenario."""
 
-    def __init__(self, scenario: Scenario, paths: dict[str, Path], mds: dict, connections: list[tuple]):
+    def __init__(self, scenario: Scenario, paths: dict[str, Path], mds: dict, wiring):
         from importlib import metadata
 
-        self.scenario, self.paths, self.mds, self.connections = scenario, paths, mds, connections
+        self.scenario, self.paths, self.mds, self.wiring = scenario, paths, mds, wiring
+        self.connections = wiring.connections
         self.files: dict[str, bytes] = {}  # archive name -> content, resources only
         self.units: dict[str, tuple] = {}
         self.enumerations: dict[str, dict[str, int]] = {}
@@ -176,9 +192,13 @@ class _SspWriter:
             self.component(elements, name)
         if self.connections:
             node = etree.SubElement(system, _q("ssd", "Connections"))
+            tolerances = self.wiring.tolerance or {}
             for src, output, dst, inp in self.connections:
-                etree.SubElement(node, _q("ssd", "Connection"), startElement=src, startConnector=output,
-                                 endElement=dst, endConnector=inp)
+                connection = etree.SubElement(node, _q("ssd", "Connection"), startElement=src, startConnector=output,
+                                              endElement=dst, endConnector=inp)
+                tolerance = tolerances.get(self.wiring.offsets[src] + self.wiring.outputs[src].index(output))
+                if tolerance is not None:
+                    _annotate(connection, "Connection", {"tolerance": tolerance})
         self.declarations()
         self.experiment()
         return {SSD_NAME: _xml(self.root), **self.files}
@@ -259,10 +279,7 @@ class _SspWriter:
         s = self.scenario
         experiment = etree.SubElement(self.root, _q("ssd", "DefaultExperiment"),
                                       startTime=_xs_double(s.start_ns / NS_PER_S), stopTime=_xs_double(s.stop_ns / NS_PER_S))
-        annotation = etree.SubElement(etree.SubElement(experiment, _q("ssd", "Annotations")), _q("ssc", "Annotation"),
-                                      type=ANNOTATION_TYPE)
-        body = etree.SubElement(annotation, f"{{{ANNOTATION_NS}}}Scenario", nsmap={"railcosim": ANNOTATION_NS})
-        body.text = "\n" + _settings_toml(s)
+        _annotate(experiment, "Scenario", _settings(s))
 
 
 def export_ssp(scenario: Scenario, out: str | Path) -> ExportSummary:
@@ -276,7 +293,7 @@ def export_ssp(scenario: Scenario, out: str | Path) -> ExportSummary:
     paths = resolve_fmu_paths(scenario)
     mds = {name: _model_description(path) for name, path in paths.items()}
     wiring = resolve_wiring(scenario, mds)  # checks every connection and parameter against the FMUs
-    files = _SspWriter(scenario, paths, mds, wiring.connections).write()
+    files = _SspWriter(scenario, paths, mds, wiring).write()
     _write_archive(out, files)
     return ExportSummary(out, len(scenario.fmus), len(wiring.connections),
                          sum(len(e.parameters) for e in scenario.fmus.values()),
@@ -447,7 +464,7 @@ class _SspReader:
         data = {"simulation": self.experiment(root, components),
                 "fmus": {name: {"fmu": str(c.source), "parameters": c.parameters} for name, c in components.items()},
                 "connections": self.connections(system, declared, components)}
-        self.annotation(root, data)
+        self.scenario_settings(root, data)
         if self.problems:
             raise ScenarioError(self.problems)
         return data, text
@@ -623,7 +640,11 @@ class _SspReader:
                 self.problems.append(here + f"units differ ({src_unit[0]} -> {dst_unit[0]}) and unit conversion is "
                                      "not supported (suppressUnitConversion=\"true\" if the values agree)")
                 continue
-            out.append({"from": f"{src}.{src_con}", "to": f"{dst}.{dst_con}"})
+            settings = self.annotation(node, "Connection", "Connection")
+            if set(settings) - CONNECTION_SETTINGS:
+                self.problems.append(here + f"annotation keys {', '.join(sorted(set(settings) - CONNECTION_SETTINGS))}: "
+                                     f"a connection's annotation holds only {', '.join(sorted(CONNECTION_SETTINGS))}")
+            out.append({"from": f"{src}.{src_con}", "to": f"{dst}.{dst_con}", **settings})
         return out
 
     def experiment(self, root, components: dict[str, _Component]) -> dict:
@@ -639,24 +660,30 @@ class _SspReader:
             simulation["step"] = min(steps)
         return simulation
 
-    def annotation(self, root, data: dict) -> None:
-        """Merge the railcosim annotation's TOML (simulation.step, [coupling], [log] but path) into ``data``."""
-        query = f"ssd:DefaultExperiment/ssd:Annotations/ssc:Annotation[@type='{ANNOTATION_TYPE}']"
-        for node in root.findall(query, NS):
-            here = self.where(SSD_NAME, node, f"Annotation {ANNOTATION_TYPE}")
-            body = node.find(f"{{{ANNOTATION_NS}}}Scenario")
+    def annotation(self, node, element: str, here: str) -> dict:
+        """The TOML of the railcosim annotation on ``node`` (a railcosim:<element>), {} if it has none."""
+        settings: dict = {}
+        for annotation in node.findall(f"ssd:Annotations/ssc:Annotation[@type='{ANNOTATION_TYPE}']", NS):
+            body = annotation.find(f"{{{ANNOTATION_NS}}}{element}")
+            where = self.where(SSD_NAME, annotation, f"{here} Annotation {ANNOTATION_TYPE}")
             if body is None:
-                self.problems.append(here + f"expected a Scenario element of namespace {ANNOTATION_NS}")
+                self.problems.append(where + f"expected a {element} element of namespace {ANNOTATION_NS}")
                 continue
             try:
-                settings = tomllib.loads(body.text or "")
+                settings |= tomllib.loads(body.text or "")
             except tomllib.TOMLDecodeError as exc:
-                self.problems.append(here + f"not valid TOML: {exc}")
+                self.problems.append(where + f"not valid TOML: {exc}")
+        return settings
+
+    def scenario_settings(self, root, data: dict) -> None:
+        """Merge the annotation on DefaultExperiment (simulation.step, [coupling], [log] but path) into ``data``."""
+        node = root.find("ssd:DefaultExperiment", NS)
+        settings = self.annotation(node, "Scenario", "DefaultExperiment") if node is not None else {}
+        for section, table in settings.items():
+            keys = sorted(table) if isinstance(table, dict) else []
+            if not keys or not all(_annotation_key_allowed(section, k) for k in keys):
+                self.problems.append(self.where(SSD_NAME, node, f"DefaultExperiment Annotation {ANNOTATION_TYPE}")
+                                     + f"[{section}] {', '.join(keys)}: the annotation holds only simulation.step, "
+                                     "[coupling] and [log] without path")
                 continue
-            for section, table in settings.items():
-                keys = sorted(table) if isinstance(table, dict) else []
-                if not keys or not all(_annotation_key_allowed(section, k) for k in keys):
-                    self.problems.append(here + f"[{section}] {', '.join(keys)}: the annotation holds only "
-                                         "simulation.step, [coupling] and [log] without path")
-                    continue
-                data.setdefault(section, {}).update(table)
+            data.setdefault(section, {}).update(table)

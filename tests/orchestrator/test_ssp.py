@@ -22,7 +22,7 @@ from orchestrator.cli import main
 from orchestrator.errors import InputWarning, ScenarioError
 from orchestrator.execution import resolve_fmu_paths, run_scenario
 from orchestrator.observers import MemoryObserver
-from orchestrator.scenario import load_scenario, open_scenario
+from orchestrator.scenario import DEFAULT_SCENARIO, load_scenario, open_scenario
 from orchestrator.ssp import export_ssp, open_ssp
 from orchestrator.wiring import resolve_wiring
 
@@ -299,15 +299,14 @@ def test_ssp_of_another_tool_runs_like_the_same_scenario_in_toml(reference, othe
     _, _, _, memory = reference
     ssp = write_ssp(tmp_path / "other.ssp", other_tool_files)
     fmpy.ssp.ssd.read_ssd(str(ssp), validate=True)  # an independent reader accepts it as SSP 1.0
-    with pytest.raises(ScenarioError, match="no step size.*--set simulation.step"), \
-            pytest.warns(InputWarning, match="not_a_parameter_of_the_fmu.*matches no FMU variable"), open_ssp(ssp):
-        pass
     with warnings.catch_warnings(record=True) as caught, \
-            open_scenario(ssp, overrides=["simulation.step=1e-4", "log.enabled=false"]) as scenario:
-        assert scenario.coupling.algorithm == "implicit"  # no annotation: the defaults
+            open_scenario(ssp, overrides=["log.enabled=false"]) as scenario:
+        assert scenario.coupling.algorithm == "implicit"  # no annotation: the defaults...
+        assert scenario.step_ns == 100_000  # ...and the FMUs' DefaultExperiment stepSize
         assert scenario.fmus["track"].source == "resources/lumped_periodic.fmu"
         got = run(scenario)
-    assert any(w.category is InputWarning and "ignored, as SSP 1.0 specifies" in str(w.message) for w in caught)
+    assert any(w.category is InputWarning and "'wheel_rail.not_a_parameter_of_the_fmu': matches no FMU variable; "
+               "ignored, as SSP 1.0 specifies" in str(w.message) for w in caught)
     expected, got = signals(memory), signals(got)
     assert set(got) == set(expected)
     assert [k for k in expected if got[k] != expected[k]] == []  # the same system gives the same signals
@@ -328,37 +327,27 @@ def test_cli_export_validate_run(tmp_path, capsys, built_fmus):
 
 # ------------------------------------------------------------------ units, every type, FMU default step
 
-UNITS = {"m": 'm="1"', "m/s": 'm="1" s="-1"', "N": 'kg="1" m="1" s="-2"'}
-PORT_UNITS = {"wheel[*].x": "m", "wheel[*].Fz": "N", "rail[*].z": "m", "rail[*].vz": "m/s"}
-
-
-def annotated_track(built: Path, out: Path) -> Path:
-    """The built lumped track with what FMI 2.0 can say and railcosim's FMUs do not (yet): unit definitions on
-    its ports, a DefaultExperiment stepSize, and Integer, Boolean and Enumeration parameters (declared only:
-    for export and reading, never run)."""
+def reworked_fmu(built: Path, out: Path, step: str | None, extra_parameters: bool = False) -> Path:
+    """A built FMU with another DefaultExperiment stepSize (None: none at all) and, if asked, Integer, Boolean and
+    Enumeration parameters (declared only: for export and reading, never run)."""
     with zipfile.ZipFile(built) as zf:
         members = {n: zf.read(n) for n in zf.namelist()}
     md = etree.fromstring(members["modelDescription.xml"])
-    cosim = md.find("CoSimulation")
-    defs = etree.fromstring("<UnitDefinitions>" + "".join(f'<Unit name="{u}"><BaseUnit {b}/></Unit>' for u, b in
-                                                          UNITS.items()) + "</UnitDefinitions>")
-    types = etree.fromstring('<TypeDefinitions><SimpleType name="Pad"><Enumeration><Item name="soft" value="1"/>'
-                             '<Item name="stiff" value="2"/></Enumeration></SimpleType></TypeDefinitions>')
-    cosim.addnext(defs)
-    defs.addnext(types)
-    md.find("LogCategories").addnext(etree.fromstring('<DefaultExperiment stepSize="5e-05"/>'))
-    variables = md.find("ModelVariables")
-    for var in variables:
-        for pattern, unit in PORT_UNITS.items():
-            head, tail = pattern.split("[*]")
-            if var.get("name").startswith(head + "[") and var.get("name").endswith(tail):
-                var.find("Real").set("unit", unit)
-    vr = max(int(v.get("valueReference")) for v in variables) + 1
-    for k, (name, typed) in enumerate((("pad_count", '<Integer start="1"/>'), ("pad_on", '<Boolean start="true"/>'),
-                                       ("pad", '<Enumeration declaredType="Pad" start="1"/>'))):
-        var = etree.fromstring(f'<ScalarVariable name="{name}" valueReference="{vr + k}" causality="parameter" '
-                               f'variability="fixed">{typed}</ScalarVariable>')
-        variables.insert(0, var)
+    experiment = md.find("DefaultExperiment")
+    if step is None:
+        experiment.attrib.pop("stepSize")
+    else:
+        experiment.set("stepSize", step)
+    if extra_parameters:
+        md.find("TypeDefinitions").append(etree.fromstring(
+            '<SimpleType name="Pad"><Enumeration><Item name="soft" value="1"/><Item name="stiff" value="2"/>'
+            "</Enumeration></SimpleType>"))
+        variables = md.find("ModelVariables")
+        vr = max(int(v.get("valueReference")) for v in variables) + 1
+        for k, (name, typed) in enumerate((("pad_count", '<Integer start="1"/>'), ("pad_on", '<Boolean start="true"/>'),
+                                           ("pad", '<Enumeration declaredType="Pad" start="1"/>'))):
+            variables.insert(0, etree.fromstring(f'<ScalarVariable name="{name}" valueReference="{vr + k}" '
+                                                 f'causality="parameter" variability="fixed">{typed}</ScalarVariable>'))
     members["modelDescription.xml"] = etree.tostring(md, xml_declaration=True, encoding="UTF-8")
     with zipfile.ZipFile(out, "w") as zf:
         for name, content in members.items():
@@ -366,38 +355,64 @@ def annotated_track(built: Path, out: Path) -> Path:
     return out
 
 
-def test_units_and_every_parameter_type_round_trip(tmp_path, built_fmus):
-    track = annotated_track(built_fmus["lumped_periodic"], tmp_path / "annotated_track.fmu")
+def test_units_and_every_parameter_type_round_trip(reference, tmp_path, built_fmus):
+    with zipfile.ZipFile(reference[1]) as zf:
+        root = etree.fromstring(zf.read("SystemStructure.ssd"))
+    declared = {u.get("name"): dict(u.find("ssc:BaseUnit", NS).attrib) for u in root.findall("ssd:Units/ssc:Unit", NS)}
+    # the FMUs' SI units (FMI UnitDefinitions), e.g. N = kg m s^-2
+    assert {k: declared[k] for k in ("N", "m", "m/s")} == {"N": {"kg": "1", "m": "1", "s": "-2"}, "m": {"m": "1"},
+                                                           "m/s": {"m": "1", "s": "-1"}}
+    rail_vz = root.find("ssd:System/ssd:Elements/ssd:Component[@name='track']/ssd:Connectors/"
+                        "ssd:Connector[@name='rail[1].vz']/ssc:Real", NS)
+    assert rail_vz.get("unit") == "m/s"
+    track = reworked_fmu(built_fmus["lumped_periodic"], tmp_path / "track.fmu", "1e-4", extra_parameters=True)
     scenario = load_scenario(stop_time=0.001, track=str(track), overrides=[
         "fmus.track.parameters.pad_count=3", "fmus.track.parameters.pad_on=false", "fmus.track.parameters.pad=2"])
-    export_ssp(scenario, tmp_path / "units.ssp")
-    root = check_ssp_1_0(tmp_path / "units.ssp", tmp_path / "unpacked")
-    declared = {u.get("name"): dict(u.find("ssc:BaseUnit", NS).attrib) for u in root.findall("ssd:Units/ssc:Unit", NS)}
-    assert declared == {"m": {"m": "1"}, "N": {"kg": "1", "m": "1", "s": "-2"}, "m/s": {"m": "1", "s": "-1"}}
-    connector = root.find("ssd:System/ssd:Elements/ssd:Component[@name='track']/ssd:Connectors/"
-                          "ssd:Connector[@name='rail[1].vz']/ssc:Real", NS)
-    assert connector.get("unit") == "m/s"
+    export_ssp(scenario, tmp_path / "types.ssp")
+    root = check_ssp_1_0(tmp_path / "types.ssp", tmp_path / "unpacked")
+    assert [i.get("name") for i in root.findall("ssd:Enumerations/ssc:Enumeration[@name='Pad']/ssc:Item", NS)] == \
+        ["soft", "stiff"]
     ssv = (tmp_path / "unpacked" / "resources" / "track.ssv").read_text()
     assert '<ssv:Enumeration value="stiff" name="Pad"/>' in ssv and '<ssv:Boolean value="false"/>' in ssv
-    with open_ssp(tmp_path / "units.ssp") as back:
+    with open_ssp(tmp_path / "types.ssp") as back:
         assert back.fmus["track"].parameters == {"pad_count": 3, "pad_on": False, "pad": 2}
 
 
-def test_without_annotation_the_step_is_the_fmus_default_experiment(other_tool_files, tmp_path, built_fmus):
-    track = annotated_track(built_fmus["lumped_periodic"], tmp_path / "annotated_track.fmu")
-    ssp = write_ssp(tmp_path / "other.ssp", other_tool_files | {"resources/lumped_periodic.fmu": track})
+def test_a_connection_tolerance_round_trips(tmp_path, built_fmus):
+    path = tmp_path / "tol.toml"
+    path.write_text(DEFAULT_SCENARIO.read_text().replace('from = "wheel_rail.wheel[*].Fz"',
+                                                          'from = "wheel_rail.wheel[*].Fz"\ntolerance = 0.25'))
+    scenario = load_scenario(path, stop_time=0.001)
+    export_ssp(scenario, tmp_path / "tol.ssp")
+    check_ssp_1_0(tmp_path / "tol.ssp", tmp_path / "unpacked")
+    md = {n: fmpy.read_model_description(str(p)) for n, p in resolve_fmu_paths(scenario).items()}
+    expected = resolve_wiring(scenario, md).tolerance
+    assert len(expected) == 4  # one per contact force
+    with open_ssp(tmp_path / "tol.ssp") as back:
+        assert resolve_wiring(back, md).tolerance == expected
+
+
+def test_the_step_is_the_smallest_fmu_default_or_must_be_given(other_tool_files, tmp_path, built_fmus):
+    fine = reworked_fmu(built_fmus["lumped_periodic"], tmp_path / "fine.fmu", "5e-5")
+    ssp = write_ssp(tmp_path / "fine.ssp", other_tool_files | {"resources/lumped_periodic.fmu": fine})
     with pytest.warns(InputWarning), open_ssp(ssp) as scenario:
-        assert scenario.step_ns == 50_000  # the smallest DefaultExperiment stepSize of the FMUs (here the track's)
+        assert scenario.step_ns == 50_000  # the smallest DefaultExperiment stepSize of the FMUs (the track's)
+    none = {f"resources/{n}.fmu": reworked_fmu(built_fmus[n], tmp_path / f"{n}.fmu", None)
+            for n in ("flexible_bogie", "lumped_periodic", "hertz")}
+    ssp = write_ssp(tmp_path / "none.ssp", other_tool_files | none)
+    with pytest.warns(InputWarning), pytest.raises(ScenarioError, match="no step size.*--set simulation.step"), \
+            open_ssp(ssp):
+        pass
+    with pytest.warns(InputWarning), open_ssp(ssp, overrides=["simulation.step=2e-4"]) as scenario:
+        assert scenario.step_ns == 200_000
 
 
-def test_a_unit_conversion_is_refused(other_tool_files, tmp_path, built_fmus):
-    track = annotated_track(built_fmus["lumped_periodic"], tmp_path / "annotated_track.fmu")
+def test_a_unit_conversion_is_refused(other_tool_files, tmp_path):
     ssd = other_tool_ssd().replace('<ssd:Connector name="rail[1].z" kind="output"><ssc:Real/>',
                                    '<ssd:Connector name="rail[1].z" kind="output"><ssc:Real unit="mm"/>')
     ssd = ssd.replace("<ssd:DefaultExperiment", '<ssd:Units><ssc:Unit name="mm"><ssc:BaseUnit m="1" factor="0.001"/>'
                                                 '</ssc:Unit></ssd:Units><ssd:DefaultExperiment')
-    ssp = write_ssp(tmp_path / "mm.ssp", other_tool_files | {"resources/lumped_periodic.fmu": track,
-                                                             "SystemStructure.ssd": ssd})
+    ssp = write_ssp(tmp_path / "mm.ssp", other_tool_files | {"SystemStructure.ssd": ssd})
     expected = r"Connector 'rail\[1\]\.z': unit 'mm' differs from the FMU variable's unit 'm'"
     with pytest.warns(InputWarning), pytest.raises(ScenarioError, match=expected), open_ssp(ssp):
         pass
@@ -438,7 +453,7 @@ def test_bad_ssp_exits_2_naming_archive_file_and_element(case, other_tool_files,
     monkeypatch.setattr(tempfile, "tempdir", str(unpacked))
     make, expected = BAD[case]
     ssp = write_ssp(tmp_path / "bad.ssp", make(other_tool_files))
-    assert main(["validate", str(ssp), "--set", "simulation.step=1e-4"]) == 2
+    assert main(["validate", str(ssp)]) == 2
     err = capsys.readouterr().err
     assert f"{ssp}: " in err and expected in err, err
     assert "Traceback" not in err
