@@ -12,12 +12,15 @@ import contextlib
 import os
 import signal
 import sys
+import warnings
+from contextlib import contextmanager
 from pathlib import Path
 
 from orchestrator import interrupts
 from orchestrator.errors import (
     CouplingError,
     FmuError,
+    InputWarning,
     OutputError,
     RailcosimError,
     ScenarioError,
@@ -28,7 +31,8 @@ EXIT_CODES = ((ScenarioError, 2), (OutputError, 2), (CouplingError, 3), (FmuErro
 
 
 def add_scenario_overrides(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the shipped default scenario)")
+    p.add_argument("scenario", nargs="?", help="scenario TOML file or SSP archive (.ssp) (default: the shipped "
+                                               "default scenario)")
     p.add_argument("--stop-time", type=float, help="override simulation.stop_time (s)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override any scenario key, e.g. coupling.algorithm=jacobi or "
@@ -40,29 +44,37 @@ def _load_args(args, out=None) -> dict:
     return {"overrides": args.set, "track": args.track, "stop_time": args.stop_time, "out": out}
 
 
-def load_from_args(args, out=None):
-    """The scenario named by the arguments of add_scenario_overrides, loaded (structure checked only)."""
-    from orchestrator.scenario import load_scenario
+@contextmanager
+def open_from_args(args, out=None):
+    """The scenario named by the arguments of add_scenario_overrides, structure checked, for a ``with`` block
+    (an SSP stays unpacked until the block exits)."""
+    from orchestrator.scenario import open_scenario
 
-    return load_scenario(args.scenario, **_load_args(args, out))
+    with open_scenario(args.scenario, **_load_args(args, out)) as scenario:
+        yield scenario
 
 
-def validate_from_args(args, out=None):
-    """The scenario named by the arguments, with every check of every phase done at once."""
-    from orchestrator.validation import validate_scenario
+@contextmanager
+def validated_from_args(args, out=None):
+    """Like open_from_args, with every check of every phase done at once (orchestrator.validation)."""
+    from orchestrator.validation import open_validated
 
-    return validate_scenario(args.scenario, **_load_args(args, out))
+    with open_validated(args.scenario, **_load_args(args, out)) as checked:
+        yield checked
 
 
 def cmd_run(args) -> int:
+    args.set = list(args.set) + (["log.overwrite=true"] if args.force else [])
+    with validated_from_args(args, out=args.out) as checked:
+        return _run(checked.scenario, progress=not args.no_progress)
+
+
+def _run(scenario, progress: bool) -> int:
     from orchestrator.execution import default_log_path, run_scenario
     from orchestrator.mcap_log import McapObserver
     from orchestrator.observers import ProgressObserver
     from railway.scene import scene_observers
 
-    overrides = list(args.set) + (["log.overwrite=true"] if args.force else [])
-    args.set = overrides
-    scenario = validate_from_args(args, out=args.out).scenario
     observers = []
     mcap = None
     if scenario.log.enabled:
@@ -70,7 +82,7 @@ def cmd_run(args) -> int:
                             overwrite=scenario.log.overwrite)
         mcap.open()  # now, before the FMUs load: a log path that cannot be written fails at once
         observers += [mcap, *scene_observers(mcap, scenario)]  # the 3D scene rides on the same writer
-    if not args.no_progress:
+    if progress:
         observers.append(ProgressObserver())
     try:
         s = run_scenario(scenario, observers)
@@ -96,11 +108,26 @@ def cmd_run(args) -> int:
 
 def cmd_validate(args) -> int:
     """Every check `run` makes before it instantiates an FMU (orchestrator.validation)."""
-    checked = validate_from_args(args)
+    with validated_from_args(args) as checked:
+        return _validate(checked)
+
+
+def _validate(checked) -> int:
     scenario = checked.scenario
     print(f"{scenario.file}: valid: {len(scenario.fmus)} FMUs, {len(checked.wiring.connections)} connections, "
           f"{scenario.n_steps} steps of {scenario.step_ns * 1e-9:g} s, {scenario.coupling.algorithm}/"
           f"{scenario.coupling.acceleration}")
+    return 0
+
+
+def cmd_export_ssp(args) -> int:
+    from orchestrator.ssp import export_ssp
+
+    with open_from_args(args) as scenario:
+        out = Path(args.out) if args.out else Path.cwd() / f"{scenario.name}.ssp"
+        s = export_ssp(scenario, out)
+    print(f"SSP written to {s.path}: {s.components} components, {s.connections} connections, "
+          f"{s.parameters} parameters, {s.files} packed parameter files")
     return 0
 
 
@@ -215,6 +242,12 @@ def build_parser() -> argparse.ArgumentParser:
     add_scenario_overrides(p)
     p.set_defaults(func=cmd_validate)
 
+    p = sub.add_parser("export-ssp", help="write a scenario as an SSP 1.0 archive (SystemStructure.ssd, parameter "
+                                          "sets, the FMUs) that other SSP tools open")
+    add_scenario_overrides(p)
+    p.add_argument("--out", metavar="FILE.ssp", help="the archive (default: <scenario name>.ssp here)")
+    p.set_defaults(func=cmd_export_ssp)
+
     p = sub.add_parser("build", help="build the built-in FMUs into fmus/build/ (only stale ones unless --force)")
     p.add_argument("names", nargs="*", help="FMU names (default: all)")
     p.add_argument("--force", action="store_true")
@@ -278,6 +311,23 @@ def _report(text: str) -> None:
         _detach_streams()
 
 
+@contextmanager
+def _input_warnings_as_lines():
+    """Input warnings print as one line for the user; other warnings as Python shows them."""
+    with warnings.catch_warnings():
+        show_other = warnings.showwarning
+
+        def show(message, category, filename, lineno, file=None, line=None):
+            if issubclass(category, InputWarning):
+                print(f"railcosim: warning: {message}", file=sys.stderr)
+            else:
+                show_other(message, category, filename, lineno, file, line)
+
+        warnings.showwarning = show
+        yield
+
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run a command; returns its exit code. Called without ``argv`` it is the program: once the command has
     returned (its log closed, its FMUs freed), further stop signals are blocked until the process exits with
@@ -297,7 +347,8 @@ def main(argv: list[str] | None = None) -> int:
         if handler is not signal.SIG_IGN:  # nohup: stay ignored
             signal.signal(signum, _stop)
     try:
-        return args.func(args)
+        with _input_warnings_as_lines():
+            return args.func(args)
     except BrokenPipeError:  # the reader of our output went away (e.g. `| head`)
         _detach_streams()
         return 128 + signal.SIGPIPE

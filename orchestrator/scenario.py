@@ -10,6 +10,8 @@ from __future__ import annotations
 import difflib
 import math
 import tomllib
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -38,7 +40,7 @@ NS_PER_S = 1_000_000_000
 
 def seconds_to_ns(t: float) -> int:
     """Integer nanoseconds nearest to t seconds (t finite)."""
-    return int(round(float(t) * NS_PER_S))
+    return round(float(t) * NS_PER_S)
 
 
 @dataclass
@@ -193,7 +195,7 @@ def _read_toml(file: Path) -> tuple[str, dict]:
 def load_scenario(path: str | Path | None = None, overrides: list[str] = (), track: str | None = None,
                   stop_time: float | None = None, out: str | Path | None = None, origin: str | None = None,
                   problems: list[str] | None = None) -> Scenario | None:
-    """Read, override and validate a scenario (default: the shipped default scenario).
+    """Read, override and validate a TOML scenario (default: the shipped default scenario).
 
     Overrides are labelled ``origin`` in messages (default: the command-line option that gave them)
     and their relative paths are taken from the working directory. With a ``problems`` list, every
@@ -202,32 +204,58 @@ def load_scenario(path: str | Path | None = None, overrides: list[str] = (), tra
     """
     try:
         file = Path(path) if path is not None else DEFAULT_SCENARIO
+        if file.suffix.lower() == ".ssp":
+            raise ScenarioError([f"{file}: an SSP archive, not a TOML scenario: open it with orchestrator.scenario."
+                                 + "open_scenario (railcosim run, validate and export-ssp read it)"])
         if not file.is_file():
             raise ScenarioError([f"{file}: scenario file not found"])
         text, data = _read_toml(file)
-        origins = Origins(file)
-        cwd = Path.cwd()
-        if track is not None:  # first, so that --set can give the new track's parameters
-            fmus = _section(data, "fmus", file)
-            if "track" not in fmus:
-                raise ScenarioError([f"{file}: --track given but the scenario has no [fmus.track] instance to replace"])
-            fmus["track"] = {"fmu": track}  # a different track model: its own defaults, not the old parameters
-            origins.overrides["fmus.track"] = (origin or f"--track {track}", cwd)
-        for assignment in overrides:
-            key = apply_override(data, assignment, origin or "--set")
-            origins.overrides[key] = (origin or f"--set {assignment}", cwd)
-        if stop_time is not None:
-            _section(data, "simulation", file)["stop_time"] = stop_time
-            origins.overrides["simulation.stop_time"] = (origin or "--stop-time", cwd)
-        if out is not None:
-            _section(data, "log", file)["path"] = str(out)
-            origins.overrides["log.path"] = (origin or "--out", cwd)
+        origins = apply_overrides(data, file, overrides, track, stop_time, out, origin)
     except ScenarioError as exc:
         if problems is None:
             raise
         problems += exc.problems
         return None
     return parse_scenario(data, file, text, origins, problems)
+
+
+@contextmanager
+def open_scenario(path: str | Path | None = None, **options) -> Iterator[Scenario]:
+    """The scenario of a TOML file or of an SSP archive (.ssp, unpacked for the duration of the block);
+    ``options`` as for load_scenario."""
+    if path is not None and Path(path).suffix.lower() == ".ssp":
+        from orchestrator.ssp import open_ssp
+
+        with open_ssp(path, **options) as scenario:
+            yield scenario
+    else:
+        yield load_scenario(path, **options)
+
+
+def apply_overrides(data: dict, file: Path, overrides: list[str] = (), track: str | None = None,
+                    stop_time: float | None = None, out: str | Path | None = None,
+                    origin: str | None = None) -> Origins:
+    """The command-line overrides applied to scenario ``data`` read from ``file``, in place; returns where
+    each overridden key came from. --track comes first, so that --set can give parameters of the new track
+    model. ``origin`` labels every override (a sweep case) instead of the option that gave it."""
+    origins = Origins(file)
+    cwd = Path.cwd()
+    if track is not None:
+        fmus = _section(data, "fmus", file)
+        if "track" not in fmus:
+            raise ScenarioError([f"{file}: --track given but the scenario has no [fmus.track] instance to replace"])
+        fmus["track"] = {"fmu": track}  # a different track model: its own defaults, not the old parameters
+        origins.overrides["fmus.track"] = (origin or f"--track {track}", cwd)
+    for assignment in overrides:
+        key = apply_override(data, assignment, origin or "--set")
+        origins.overrides[key] = (origin or f"--set {assignment}", cwd)
+    if stop_time is not None:
+        _section(data, "simulation", file)["stop_time"] = stop_time
+        origins.overrides["simulation.stop_time"] = (origin or "--stop-time", cwd)
+    if out is not None:
+        _section(data, "log", file)["path"] = str(out)
+        origins.overrides["log.path"] = (origin or "--out", cwd)
+    return origins
 
 
 def _section(data: dict, name: str, file: Path) -> dict:

@@ -10,10 +10,12 @@ same scenarios.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from orchestrator.errors import ScenarioError
-from orchestrator.scenario import Scenario, load_scenario
+from orchestrator.scenario import Scenario, load_scenario, open_scenario
 
 
 @dataclasses.dataclass
@@ -73,15 +75,12 @@ def check_loaded(scenario: Scenario) -> list[str]:
     return problems
 
 
-def validate_scenario(path: str | Path | None = None, **load_args) -> Validated:
-    """Load a scenario (arguments of orchestrator.scenario.load_scenario) and check everything;
-    raises one ScenarioError listing every problem found."""
+def validate_loaded(scenario: Scenario, problems: list[str] = ()) -> Validated:
+    """Check a loaded scenario (``problems``: those its loading found already) in every later phase, then
+    make the run's own ``prepare`` step; raises one ScenarioError listing every problem found."""
     from orchestrator.execution import prepare
 
-    problems: list[str] = []
-    scenario = load_scenario(path, problems=problems, **load_args)
-    if scenario is not None:
-        problems += check_loaded(scenario)
+    problems = list(problems) + check_loaded(scenario)
     if problems:
         raise ScenarioError(problems)
     slaves = {}
@@ -91,3 +90,24 @@ def validate_scenario(path: str | Path | None = None, **load_args) -> Validated:
         for s in slaves.values():
             s.close()
     return Validated(scenario, wiring)
+
+
+def validate_scenario(path: str | Path | None = None, **load_args) -> Validated:
+    """Load a TOML scenario (arguments of orchestrator.scenario.load_scenario) and check everything;
+    raises one ScenarioError listing every problem found."""
+    problems: list[str] = []
+    scenario = load_scenario(path, problems=problems, **load_args)
+    if scenario is None:
+        raise ScenarioError(problems)
+    return validate_loaded(scenario, problems)
+
+
+@contextmanager
+def open_validated(path: str | Path | None = None, **load_args) -> Iterator[Validated]:
+    """validate_scenario for a ``with`` block, for TOML scenarios and SSP archives alike (an SSP stays
+    unpacked until the block exits; its file's own problems come from the SSP reader first)."""
+    if path is not None and Path(path).suffix.lower() == ".ssp":
+        with open_scenario(path, **load_args) as scenario:
+            yield validate_loaded(scenario)
+    else:
+        yield validate_scenario(path, **load_args)
