@@ -383,6 +383,12 @@ class _Component:
     parameters: dict = field(default_factory=dict)
 
 
+def _undeclared_inputs(component: _Component) -> list[str]:
+    """FMU inputs the SSD declares no connector for: outside the system, so they keep their start values
+    (an input connector that is declared but not connected is still refused, as in a TOML scenario)."""
+    return [n for n, v in component.variables.items() if v.causality == "input" and n not in component.declared]
+
+
 class _SspReader:
     """SystemStructure.ssd and its parameter sets -> scenario data (the TOML structure); all problems at once."""
 
@@ -462,7 +468,8 @@ class _SspReader:
             self.bindings(component.element, f"Component '{name}'", {"": component})
         self.bindings(system, f"System '{system.get('name')}'", components)
         data = {"simulation": self.experiment(root, components),
-                "fmus": {name: {"fmu": str(c.source), "parameters": c.parameters} for name, c in components.items()},
+                "fmus": {name: {"fmu": str(c.source), "parameters": c.parameters,
+                                "unconnected_inputs": _undeclared_inputs(c)} for name, c in components.items()},
                 "connections": self.connections(system, declared, components)}
         self.scenario_settings(root, data)
         if self.problems:
