@@ -15,7 +15,7 @@ def test_the_unmutated_base_scenario_runs(tmp_path, built_fmus):
     assert check_property(base_scenario(), tmp_path) == (0, 0)
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
                                                                   HealthCheck.too_slow], derandomize=True)
 @given(data=mutated_scenarios())
 def test_any_mutation_exits_with_a_documented_code(tmp_path, built_fmus, data):

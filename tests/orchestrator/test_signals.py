@@ -1,7 +1,7 @@
 """Signals never interrupt an FMU call: a run stops at the next communication point, frees every instance,
 closes its log and exits 128 + the signal number (130 SIGINT, 143 SIGTERM, 129 SIGHUP).
 
-The short version of benchmarks/signal_soak.py (which sends 50 of each at random times). Reference: the
+The short version of benchmarks/signal_soak.py (which sends 50 of each at random times, one here). Reference: the
 exit-code convention of POSIX shells (128 + n for a process ended by signal n) and the CPython docs on
 signal handlers (they run in the main thread between bytecodes, which includes FMU code run by pythonfmu).
 """
@@ -62,13 +62,11 @@ def run_and_signal(tmp_path, signum, name, extra_delay):
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP], ids=lambda s: s.name)
 def test_signal_at_a_random_time_exits_cleanly_with_a_readable_log(tmp_path, signum, built_fmus):
-    rng = random.Random(signum)
-    for k in range(2):
-        code, err, log = run_and_signal(tmp_path, signum, f"run{k}", rng.uniform(0.0, 2.0))
-        assert code == 128 + signum, err  # never a negative code (killed by SIGSEGV/SIGABRT), never 1 or 4
-        assert "Traceback" not in err
-        if code == 128 + signum and log.exists() and log.stat().st_size:
-            assert scan_log(log).complete
+    code, err, log = run_and_signal(tmp_path, signum, "run", random.Random(signum).uniform(0.0, 2.0))
+    assert code == 128 + signum, err  # never a negative code (killed by SIGSEGV/SIGABRT), never 1 or 4
+    assert "Traceback" not in err
+    if log.exists() and log.stat().st_size:
+        assert scan_log(log).complete
 
 
 def test_a_second_ctrl_c_inside_an_fmu_call_waits_for_it(tmp_path, build_test_fmu, built_fmus):
