@@ -5,7 +5,10 @@ Property (tests/orchestrator/scenario_mutations.py): for any mutation of the val
 1, never a traceback. Runs in this process (in-process `orchestrator.cli.main`), prints the counts of the
 exit codes and the first counterexample hypothesis finds, shrunk.
 
-    python benchmarks/fuzz_soak.py [--examples 2000] [--seed 0]
+    python benchmarks/fuzz_soak.py [--examples 2000] [--seed 0] [--minutes M]
+
+A progress line every 100 examples; with --minutes the soak stops after that time and prints the counts
+of the examples run so far.
 """
 from __future__ import annotations
 
@@ -21,6 +24,11 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests" / "orchestrator"))
 
 
+class TimeUp(BaseException):
+    """Raised inside the property when --minutes has passed (a BaseException, so hypothesis does not treat
+    it as a counterexample to shrink)."""
+
+
 def main() -> int:
     from hypothesis import HealthCheck, given, seed, settings
     from scenario_mutations import check_property, mutated_scenarios
@@ -28,6 +36,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--examples", type=int, default=2000)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--minutes", type=float, default=None, help="stop after this long")
     args = parser.parse_args()
     counts: Counter = Counter()
     t0 = time.perf_counter()
@@ -39,8 +48,12 @@ def main() -> int:
                   suppress_health_check=list(HealthCheck))
         @given(data=mutated_scenarios())
         def prop(data):
+            if args.minutes is not None and time.perf_counter() - t0 > 60 * args.minutes:
+                raise TimeUp
             validate, run = check_property(data, folder, f"case{counts['examples']}")
             counts["examples"] += 1
+            if counts["examples"] % 100 == 0:
+                print(f"  {counts['examples']} examples, {time.perf_counter() - t0:.0f} s", flush=True)
             counts[f"validate exit {validate}"] += 1
             if run is not None:
                 counts[f"run exit {run}"] += 1
@@ -48,6 +61,8 @@ def main() -> int:
         failure = None
         try:
             prop()
+        except TimeUp:
+            print(f"stopped after the time budget of {args.minutes:g} min")
         except Exception as exc:  # noqa: BLE001  the property failed: report it after the counts
             failure = exc
     print(f"fuzz soak: {counts['examples']} examples in {time.perf_counter() - t0:.0f} s (seed {args.seed})")

@@ -1,8 +1,9 @@
 """Signal soak: runs of the default scenario stopped by SIGINT, SIGTERM or SIGHUP at random times.
 
-Each trial starts `railcosim run --stop-time 1.0` in a fresh process, waits until its log file exists,
-waits a random 0-3 s more (start-up, initialisation or stepping), sends the signal and, in a third of the
-trials, a second random signal 0.05-0.5 s later. Expected every time: exit code 128 + the signal, no
+Each trial starts `railcosim run --stop-time 1.0` in a fresh process, waits until its log file exists
+(in two thirds of the trials: until the run has started writing it), waits a random 0-3 s more
+(loading, initialisation or stepping), sends the signal and, in a third of the trials, a second random
+signal 0.05-0.5 s later. Expected every time: exit code 128 + the signal, no
 crash (a negative return code is death by a signal's default action, e.g. SIGSEGV) and a complete,
 readable log (or none, if the signal came before the run began writing it). Prints one
 row per signal with the counts. tests/orchestrator/test_signals.py is the short version in the suite.
@@ -31,7 +32,7 @@ def default_dispositions() -> None:
         signal.signal(s, signal.SIG_DFL)
 
 
-def trial(folder: Path, k: int, first: int, second: int | None, delay: float, gap: float) -> dict:
+def trial(folder: Path, k: int, first: int, second: int | None, delay: float, gap: float, stepping: bool) -> dict:
     from orchestrator.log_recovery import scan_log
 
     log = folder / f"trial{k}.mcap"
@@ -39,7 +40,8 @@ def trial(folder: Path, k: int, first: int, second: int | None, delay: float, ga
                              "--out", str(log)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                             preexec_fn=default_dispositions)  # noqa: PLW1509  resets dispositions only
     deadline = time.time() + 120
-    while time.time() < deadline and not log.exists() and proc.poll() is None:
+    while time.time() < deadline and proc.poll() is None and not (
+            log.exists() and (not stepping or log.stat().st_size > 0)):
         time.sleep(0.01)
     time.sleep(delay)
     proc.send_signal(first)
@@ -71,7 +73,8 @@ def main() -> int:
         rng.shuffle(plan)
         for k, first in enumerate(plan):
             second = rng.choice(SIGNALS) if rng.random() < 1 / 3 else None
-            r = trial(Path(tmp), k, first, second, rng.uniform(0.0, 3.0), rng.uniform(0.05, 0.5))
+            stepping = rng.random() < 2 / 3
+            r = trial(Path(tmp), k, first, second, rng.uniform(0.0, 3.0), rng.uniform(0.05, 0.5), stepping)
             c = rows[first]
             c["trials"] += 1
             c["second signal"] += second is not None

@@ -66,10 +66,10 @@ def validated_from_args(args, out=None):
 def cmd_run(args) -> int:
     args.set = list(args.set) + (["log.overwrite=true"] if args.force else [])
     with validated_from_args(args, out=args.out) as checked:
-        return _run(checked.scenario, progress=not args.no_progress)
+        return _run(checked.scenario, progress=not args.no_progress, checked=checked.paths)
 
 
-def _run(scenario, progress: bool) -> int:
+def _run(scenario, progress: bool, checked=None) -> int:
     from orchestrator.execution import default_log_path, run_scenario
     from orchestrator.mcap_log import McapObserver
     from orchestrator.observers import ProgressObserver
@@ -85,7 +85,7 @@ def _run(scenario, progress: bool) -> int:
     if progress:
         observers.append(ProgressObserver())
     try:
-        s = run_scenario(scenario, observers)
+        s = run_scenario(scenario, observers, checked)
     except BaseException:
         if mcap is not None:
             with contextlib.suppress(RailcosimError):

@@ -149,28 +149,33 @@ class Prepared:
     scheme: CouplingScheme
 
 
-def prepare(scenario: Scenario, slaves: dict[str, FmuSlave]) -> Prepared:
+def prepare(scenario: Scenario, slaves: dict[str, FmuSlave], checked: dict[str, Path] | None = None) -> Prepared:
     """Load the FMUs into ``slaves`` (the caller closes them, also on failure), resolve the wiring, check
-    the built-in parameters and make the coupling scheme; raises ScenarioError with every problem."""
-    paths = resolve_fmu_paths(scenario)
+    the built-in parameters and make the coupling scheme; raises ScenarioError with every problem.
+
+    ``checked``: the FMU paths of a scenario that orchestrator.validation has just checked in full (built
+    FMUs up to date, built-in parameters accepted by their models); those two slow steps are not repeated."""
+    paths = checked if checked is not None else resolve_fmu_paths(scenario)
     for name, entry in scenario.fmus.items():
         slaves[name] = FmuSlave(name, paths[name], entry.parameters)
     wiring = resolve_wiring(scenario, {n: s.model_description for n, s in slaves.items()})
-    check_builtin_parameters(scenario)
+    if checked is None:
+        check_builtin_parameters(scenario)
     for name in wiring.order:
         slaves[name].select_ports(wiring.inputs[name], wiring.outputs[name])
     scheme = make_scheme({n: slaves[n] for n in wiring.order}, wiring, scenario.coupling)
     return Prepared(slaves, wiring, scheme)
 
 
-def run_scenario(scenario: Scenario, observers: list[Observer] = ()) -> RunSummary:
+def run_scenario(scenario: Scenario, observers: list[Observer] = (), checked: dict[str, Path] | None = None
+                 ) -> RunSummary:
     """Run a validated scenario; raises a RailcosimError subclass on any failure after telling the observers,
-    and interrupts.RunInterrupted (a KeyboardInterrupt) when a stop signal arrived."""
+    and interrupts.RunInterrupted (a KeyboardInterrupt) when a stop signal arrived. ``checked`` as for prepare."""
     with interrupts.deferred_signals():
-        return _run(scenario, observers)
+        return _run(scenario, observers, checked)
 
 
-def _run(scenario: Scenario, observers: list[Observer]) -> RunSummary:
+def _run(scenario: Scenario, observers: list[Observer], checked: dict[str, Path] | None) -> RunSummary:
     wall0 = time.perf_counter()
     slaves: dict[str, FmuSlave] = {}
     started: list[Observer] = []
@@ -190,7 +195,7 @@ def _run(scenario: Scenario, observers: list[Observer]) -> RunSummary:
         fmu_archive.remove_session()
 
     try:
-        wiring, scheme = (ready := prepare(scenario, slaves)).wiring, ready.scheme
+        wiring, scheme = (ready := prepare(scenario, slaves, checked)).wiring, ready.scheme
         interrupts.check()
         t0_ns = time.time_ns() // 1_000_000 * 1_000_000 if scenario.log.t0 == "wallclock" else 0
         info = _run_info(scenario, slaves, wiring, t0_ns)

@@ -22,10 +22,12 @@ from orchestrator.scenario import Scenario, load_scenario, open_scenario
 class Validated:
     scenario: Scenario
     wiring: object  # orchestrator.wiring.Wiring
+    paths: dict[str, Path]  # each instance's FMU, built and checked (orchestrator.execution.prepare's ``checked``)
 
 
-def _fmu_problems(scenario: Scenario) -> tuple[dict, list[str]]:
-    """Model descriptions of the FMUs whose archives pass the checks, and the problems of the others."""
+def _fmu_problems(scenario: Scenario) -> tuple[dict, dict, list[str]]:
+    """Paths of the FMUs (built-in ones built), model descriptions of those whose archives pass the checks,
+    and the problems of the others."""
     from orchestrator.execution import resolve_fmu_paths
     from orchestrator.fmu_archive import check_fmu
 
@@ -34,14 +36,14 @@ def _fmu_problems(scenario: Scenario) -> tuple[dict, list[str]]:
     try:
         paths = resolve_fmu_paths(scenario)
     except ScenarioError as exc:
-        return {}, exc.problems
+        return {}, {}, exc.problems
     for name, path in paths.items():
         try:
             descriptions[name] = check_fmu(path).model_description
         except ScenarioError as exc:
             key = f"fmus.{name}.fmu"
             problems += [f"{scenario.where(key)}: {key}: {p}" for p in exc.problems]
-    return descriptions, problems
+    return paths, descriptions, problems
 
 
 def _restricted(scenario: Scenario, loaded: set[str]) -> Scenario:
@@ -53,13 +55,14 @@ def _restricted(scenario: Scenario, loaded: set[str]) -> Scenario:
                                connections=connections, coupling=coupling)
 
 
-def check_loaded(scenario: Scenario) -> list[str]:
-    """Problems of a scenario whose file parsed: FMU archives, wiring, parameters, log target."""
+def check_loaded(scenario: Scenario) -> tuple[list[str], dict[str, Path]]:
+    """Problems of a scenario whose file parsed (FMU archives, wiring, parameters, log target), and the
+    FMU paths."""
     from orchestrator.execution import check_builtin_parameters, default_log_path
     from orchestrator.mcap_log import log_target_problems
     from orchestrator.wiring import resolve_wiring
 
-    descriptions, problems = _fmu_problems(scenario)
+    paths, descriptions, problems = _fmu_problems(scenario)
     partial = _restricted(scenario, set(descriptions))
     try:
         resolve_wiring(partial, descriptions)
@@ -72,7 +75,7 @@ def check_loaded(scenario: Scenario) -> list[str]:
     if scenario.log.enabled:
         problems += [f"{scenario.where('log.path')}: log.path: {p}"
                      for p in log_target_problems(default_log_path(scenario), scenario.log.overwrite)]
-    return problems
+    return problems, paths
 
 
 def validate_loaded(scenario: Scenario, problems: list[str] = ()) -> Validated:
@@ -80,16 +83,17 @@ def validate_loaded(scenario: Scenario, problems: list[str] = ()) -> Validated:
     make the run's own ``prepare`` step; raises one ScenarioError listing every problem found."""
     from orchestrator.execution import prepare
 
-    problems = list(problems) + check_loaded(scenario)
+    more, paths = check_loaded(scenario)
+    problems = list(problems) + more
     if problems:
         raise ScenarioError(problems)
     slaves = {}
-    try:  # the last checks of run itself (e.g. the coupling scheme's demands on the FMUs), exactly as run makes them
-        wiring = prepare(scenario, slaves).wiring
+    try:  # the last checks of run itself (e.g. the coupling scheme's demands on the FMUs), as run makes them
+        wiring = prepare(scenario, slaves, checked=paths).wiring
     finally:
         for s in slaves.values():
             s.close()
-    return Validated(scenario, wiring)
+    return Validated(scenario, wiring, paths)
 
 
 def validate_scenario(path: str | Path | None = None, **load_args) -> Validated:
