@@ -115,7 +115,7 @@ def main(argv=None) -> int:
     print(head + ("" if args.no_variants_in_scenario else f" {'wall s / sim s':>15}"))
     for bays, start in ((40, -3.0), (60, -9.0), (100, -21.0)):
         for cutoff in (1500.0, 3000.0, 5000.0):
-            params = {"n_bays": float(bays), "track_start_x_m": start, "cutoff_frequency_Hz": cutoff}
+            params = {"n_bays": bays, "track_start_x_m": start, "cutoff_frequency_Hz": cutoff}
             build, us, n = model_cost("discrete_beam", params, args.repeat)
             line = f"{bays:>5} {cutoff:>11.0f} {n:>6} {build:>9.3f} {us:>14.0f}"
             if not args.no_variants_in_scenario:

@@ -5,9 +5,12 @@ importer; this class supplies the semantics):
 
 * ``__init__`` declares parameters, inputs and outputs with ``add_parameter``/``add_input``/
   ``add_output`` (value references follow declaration order; importers resolve names from
-  modelDescription.xml).
+  modelDescription.xml). A parameter is declared by its fmus.parameters.ParameterSpec, kept in
+  ``self.parameter_specs`` (unit, bounds, choices for the model description).
 * ``build_model()`` makes the FMI-free model from ``self.params`` (called lazily once the
-  parameters are final, at the first output request in initialization mode or at exit).
+  parameters are final, at the first output request in initialization mode or at exit), after
+  every parameter value has passed its spec: a bad value set by any importer fails initialization
+  with a logged error naming the parameter.
 * ``initial_outputs(u)`` gives outputs in initialization mode from the current inputs (outputs may
   depend on inputs there, so an importer can iterate the initial algebraic loop).
 * ``initialize(u)`` puts the model in its initial (static-equilibrium) state at exit from
@@ -39,8 +42,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real, String
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
+
+from fmus.parameters import ParameterSpec, choice, parameter_problems
 
 # pythonfmu 0.7.0's findClass (PySlaveInstance.cpp) calls Py_DECREF on the dict returned by
 # PyModule_GetDict, a *borrowed* reference, once per fmi2Instantiate. Each instantiation thus
@@ -52,6 +57,10 @@ _BALANCING_REFERENCES: list[dict] = []
 _LOADED_DIGESTS: dict[str, str] = {}  # module name -> sha256 of the source it was loaded from
 
 INTERPOLATION_MODES = ("linear", "hold")
+COMMON_PARAMETER_SPECS = {  # declared by every railcosim FMU
+    "input_interpolation": choice("linear", INTERPOLATION_MODES, "how inputs vary across a step: 'linear' from the "
+                                  "last accepted values (2nd order) or 'hold' (zero-order hold)")}
+_VARIABLE_TYPES = {"Real": (Real, float), "Integer": (Integer, int), "Boolean": (Boolean, bool), "String": (String, str)}
 N_WHEELS = 4  # the interface contract's wheels: 1 = wheelset 1 right, 2 = wheelset 1 left, 3, 4 likewise
 
 
@@ -92,6 +101,7 @@ class RailcosimSlave(Fmi2Slave):
         balance_pythonfmu_module_dict(type(self).__module__)
         verify_shipped_sources(self.resources)
         self.params: dict[str, Any] = {}
+        self.parameter_specs: dict[str, ParameterSpec] = {}
         self._input_names: list[str] = []
         self._output_names: list[str] = []
         self.u = np.zeros(0)
@@ -101,24 +111,25 @@ class RailcosimSlave(Fmi2Slave):
         self.model = None
         self._initializing = True
         self._failure: str | None = None
-        self.add_parameter("input_interpolation", "linear",
-                           "how inputs vary across a step: 'linear' from the last accepted values (2nd order) or 'hold'")
+        for name, spec in COMMON_PARAMETER_SPECS.items():
+            self.add_parameter(name, spec)
 
     # ----------------------------------------------------------------- declarations
-    def add_parameter(self, name: str, default, description: str) -> None:
-        """A fixed parameter (Real for numbers, String for text) with its default value."""
-        self.params[name] = default
+    def add_parameter(self, name: str, spec: ParameterSpec) -> None:
+        """A fixed parameter of the spec's FMI type (Real, Integer, Boolean, String), starting at its default."""
+        self.params[name] = spec.default
+        self.parameter_specs[name] = spec
+        kind, convert = _VARIABLE_TYPES[spec.fmi_type]
 
         def getter():
             return self.params[name]
 
         def setter(value):
-            self.params[name] = value
+            self.params[name] = convert(value)
             self.model = None  # rebuilt from the new parameters
 
-        kind = String if isinstance(default, str) else Real
         self.register_variable(kind(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
-                                    description=description, getter=getter, setter=setter))
+                                    description=spec.description, getter=getter, setter=setter))
 
     def add_input(self, name: str, start: float, description: str) -> None:
         """A continuous Real input with its start value."""
@@ -178,9 +189,9 @@ class RailcosimSlave(Fmi2Slave):
 
     def _model(self):
         if self.model is None:
-            mode = self.params["input_interpolation"]
-            if mode not in INTERPOLATION_MODES:
-                raise ValueError(f"parameter input_interpolation must be one of {INTERPOLATION_MODES}, got {mode!r}")
+            problems = parameter_problems(self.params, self.parameter_specs)
+            if problems:
+                raise ValueError("parameter " + "; ".join(problems))
             with single_threaded_blas():
                 self.model = self.build_model()
         return self.model

@@ -6,7 +6,9 @@ positive in compression. ``state`` holds the complete mutable state as numpy arr
 keys; ``state["x"]`` is the flat vector integrated by the monolithic reference (docs/interface.md).
 
 Every adapter module fmus/<role>/<name>_fmu.py defines FMU_NAME, FMU_ROLE, FMU_SUMMARY,
-``default_parameters() -> dict`` (FMU parameter name -> default) and ``make_model(params) -> model``.
+``parameter_specs() -> dict`` (FMU parameter name -> fmus.parameters.ParameterSpec, the one
+declaration), ``default_parameters() -> dict`` (name -> default, from the specs) and
+``make_model(params) -> model``.
 """
 from __future__ import annotations
 

@@ -10,19 +10,21 @@ from __future__ import annotations
 
 import argparse
 import sys
+import tomllib
 from pathlib import Path
 
 
-def _overrides(items) -> dict[str, float]:
+def _overrides(items) -> dict[str, float | int | bool]:
+    """``--set NAME=VALUE`` items; VALUE is a TOML value as in a scenario (60 an Integer, 60.0 a Real, true)."""
     out = {}
     for item in items or []:
         if "=" not in item:
             raise ValueError(f"--set {item!r}: expected NAME=VALUE")
         name, value = item.split("=", 1)
         try:
-            out[name.strip()] = float(value)
-        except ValueError:
-            raise ValueError(f"--set {item!r}: {value!r} is not a number") from None
+            out[name.strip()] = tomllib.loads(f"v = {value.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            raise ValueError(f"--set {item!r}: {value!r} is not a TOML value (a number or true/false)") from None
     return out
 
 

@@ -1,21 +1,28 @@
 """FMU adapter of the discretely supported Timoshenko rail (track model ``discrete_beam``)."""
 from __future__ import annotations
 
+from fmus.fmu_runtime import COMMON_PARAMETER_SPECS
+from fmus.parameters import defaults
+from fmus.track.discrete_beam_model import DiscreteBeamTrack, discrete_beam_parameter_specs
 from fmus.track.track_adapter import TrackAdapter
-from fmus.track.discrete_beam_model import DiscreteBeamTrack, discrete_beam_parameters
-
 
 FMU_NAME = "discrete_beam"
 FMU_ROLE = "track"
 FMU_SUMMARY = "Timoshenko rails on discrete pad-sleeper-ballast supports, modal superposition with static correction"
 
 
+def parameter_specs() -> dict:
+    """Every FMU parameter: the runtime's plus the model's."""
+    return COMMON_PARAMETER_SPECS | discrete_beam_parameter_specs()
+
+
 def default_parameters() -> dict:
-    return discrete_beam_parameters()
+    return defaults(parameter_specs())
 
 
 def make_model(params: dict) -> DiscreteBeamTrack:
-    return DiscreteBeamTrack({k: float(v) for k, v in params.items() if k in discrete_beam_parameters()})
+    specs = discrete_beam_parameter_specs()
+    return DiscreteBeamTrack({k: v for k, v in params.items() if k in specs})
 
 
 class DiscreteBeamTrackFmu(TrackAdapter):
@@ -23,4 +30,4 @@ class DiscreteBeamTrackFmu(TrackAdapter):
 
     description = "railcosim discrete_beam: Timoshenko rails on discrete supports, modal, vertical"
     model_factory = staticmethod(make_model)
-    parameter_defaults = staticmethod(default_parameters)
+    model_parameter_specs = staticmethod(discrete_beam_parameter_specs)

@@ -34,35 +34,35 @@ import math
 
 import numpy as np
 
-from fmus.track.modal_beam_model import N_WHEELS, BeamMesh, BeamSection, ModalBeamTrack, sponge_profile
+from fmus.parameters import ParameterSpec, count, defaults, non_negative, positive, real, require_valid
+from fmus.track.modal_beam_model import (
+    N_WHEELS, BeamMesh, BeamSection, ModalBeamTrack, modal_numerics_parameter_specs, rail_parameter_specs,
+    sponge_profile,
+)
 
-__all__ = ["N_WHEELS", "DiscreteBeamTrack", "discrete_beam_parameters", "pinned_pinned_frequency"]
+__all__ = ["N_WHEELS", "DiscreteBeamTrack", "discrete_beam_parameter_specs", "discrete_beam_parameters",
+           "pinned_pinned_frequency"]
+def discrete_beam_parameter_specs() -> dict[str, ParameterSpec]:
+    """The discrete_beam track's parameters with their defaults; sources in the module docstring."""
+    return rail_parameter_specs() | {
+        "rail_kGA_N": positive(2.5e8, "N", "shear stiffness kGA of one rail (Timoshenko)"),
+        "rail_rotary_inertia_kg_m": non_negative(0.2385, "kg.m", "rotary inertia rho I of the rail cross-section per metre"),
+        "pad_stiffness_N_per_m": positive(300e6, "N/m", "stiffness of one rail pad (one rail seat)"),
+        "pad_damping_N_s_per_m": non_negative(50e3, "N.s/m", "viscous damping of one rail pad"),
+        "sleeper_mass_kg": positive(150.0, "kg", "mass of a half sleeper (one rail seat)"),
+        "ballast_stiffness_N_per_m": positive(159e6, "N/m", "ballast stiffness under one rail seat"),
+        "ballast_damping_N_s_per_m": non_negative(60e3, "N.s/m", "ballast viscous damping under one rail seat"),
+        "sleeper_spacing_m": positive(0.6, "m", "distance between sleepers"),
+        "first_sleeper_x_m": real(0.0, "m", "position of a sleeper along the track (the others every sleeper_spacing_m)"),
+        "track_start_x_m": real(-9.0, "m", "start of the modelled rail (snapped to the sleeper grid)"),
+        "n_bays": count(60, "number of sleeper bays of the modelled rail"),
+        "elements_per_bay": count(8, "finite elements per sleeper bay"),
+    } | modal_numerics_parameter_specs()
 
 
-def discrete_beam_parameters() -> dict[str, float]:
-    """Default discrete_beam track (units in the keys); sources in the module docstring."""
-    return {
-        "rail_EI_N_m2": 6.38e6,
-        "rail_kGA_N": 2.5e8,
-        "rail_mass_per_m_kg": 60.2,
-        "rail_rotary_inertia_kg_m": 0.2385,
-        "rail_loss_factor": 0.02,
-        "rail_loss_reference_frequency_Hz": 1000.0,
-        "pad_stiffness_N_per_m": 300e6,
-        "pad_damping_N_s_per_m": 50e3,
-        "sleeper_mass_kg": 150.0,
-        "ballast_stiffness_N_per_m": 159e6,
-        "ballast_damping_N_s_per_m": 60e3,
-        "sleeper_spacing_m": 0.6,
-        "first_sleeper_x_m": 0.0,
-        "track_start_x_m": -9.0,
-        "n_bays": 60.0,
-        "elements_per_bay": 8.0,
-        "cutoff_frequency_Hz": 3000.0,
-        "static_correction": 1.0,
-        "end_damping_length_m": 3.0,
-        "end_damping_N_s_per_m2": 0.0,
-    }
+def discrete_beam_parameters() -> dict[str, float | int | bool]:
+    """Default discrete_beam track (units in the keys)."""
+    return defaults(discrete_beam_parameter_specs())
 
 
 def pinned_pinned_frequency(EI: float, kGA: float, rhoA: float, rhoI: float, span: float) -> float:
@@ -84,17 +84,10 @@ class DiscreteBeamTrack(ModalBeamTrack):
 
     def __init__(self, params: dict[str, float]):
         p = {**discrete_beam_parameters(), **params}
-        for key in ("rail_EI_N_m2", "rail_kGA_N", "rail_mass_per_m_kg", "pad_stiffness_N_per_m", "sleeper_mass_kg",
-                    "ballast_stiffness_N_per_m", "sleeper_spacing_m", "n_bays", "elements_per_bay", "cutoff_frequency_Hz"):
-            if not float(p[key]) > 0:
-                raise ValueError(f"discrete_beam parameter {key} must be positive, got {p[key]!r}")
-        for key in ("rail_rotary_inertia_kg_m", "rail_loss_factor", "pad_damping_N_s_per_m", "ballast_damping_N_s_per_m",
-                    "end_damping_length_m", "end_damping_N_s_per_m2"):
-            if not float(p[key]) >= 0:
-                raise ValueError(f"discrete_beam parameter {key} must be non-negative, got {p[key]!r}")
+        require_valid(p, discrete_beam_parameter_specs(), "discrete_beam")
         self.p = p
         ls = float(p["sleeper_spacing_m"])
-        n_bays, epb = int(round(p["n_bays"])), int(round(p["elements_per_bay"]))
+        n_bays, epb = p["n_bays"], p["elements_per_bay"]
         self.first_sleeper_index = int(round((p["track_start_x_m"] - p["first_sleeper_x_m"]) / ls))
         x_start = p["first_sleeper_x_m"] + self.first_sleeper_index * ls
         self.section = BeamSection(float(p["rail_EI_N_m2"]), float(p["rail_kGA_N"]), float(p["rail_mass_per_m_kg"]),
@@ -125,7 +118,7 @@ class DiscreteBeamTrack(ModalBeamTrack):
             C[q, q] += cb
             M[q, q] += ms
         self.sleeper_x = x_start + ls * np.arange(n_sl)
-        super().__init__(mesh, K, M, C, float(p["cutoff_frequency_Hz"]), static_correction=p["static_correction"] > 0.5)
+        super().__init__(mesh, K, M, C, float(p["cutoff_frequency_Hz"]), static_correction=p["static_correction"])
 
     @property
     def sleeper_spacing(self) -> float:

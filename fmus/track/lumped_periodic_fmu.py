@@ -1,21 +1,28 @@
 """FMU adapter of the lumped periodic track (track model ``lumped_periodic``)."""
 from __future__ import annotations
 
+from fmus.fmu_runtime import COMMON_PARAMETER_SPECS
+from fmus.parameters import defaults
+from fmus.track.lumped_periodic_model import LumpedPeriodicTrack, lumped_periodic_parameter_specs
 from fmus.track.track_adapter import TrackAdapter
-from fmus.track.lumped_periodic_model import LumpedPeriodicTrack, lumped_periodic_parameters
-
 
 FMU_NAME = "lumped_periodic"
 FMU_ROLE = "track"
 FMU_SUMMARY = "lumped rail-pad-sleeper-ballast track with support varying over the sleepers"
 
 
+def parameter_specs() -> dict:
+    """Every FMU parameter: the runtime's plus the model's."""
+    return COMMON_PARAMETER_SPECS | lumped_periodic_parameter_specs()
+
+
 def default_parameters() -> dict:
-    return lumped_periodic_parameters()
+    return defaults(parameter_specs())
 
 
 def make_model(params: dict) -> LumpedPeriodicTrack:
-    return LumpedPeriodicTrack({k: float(v) for k, v in params.items() if k in lumped_periodic_parameters()})
+    specs = lumped_periodic_parameter_specs()
+    return LumpedPeriodicTrack({k: v for k, v in params.items() if k in specs})
 
 
 class LumpedPeriodicTrackFmu(TrackAdapter):
@@ -23,4 +30,4 @@ class LumpedPeriodicTrackFmu(TrackAdapter):
 
     description = "railcosim lumped_periodic: lumped track with periodically varying support, vertical"
     model_factory = staticmethod(make_model)
-    parameter_defaults = staticmethod(default_parameters)
+    model_parameter_specs = staticmethod(lumped_periodic_parameter_specs)

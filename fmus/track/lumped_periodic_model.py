@@ -22,11 +22,13 @@ import math
 
 import numpy as np
 
+from fmus.parameters import ParameterSpec, defaults, non_negative, positive, real, require_valid
+
 N_WHEELS = 4
 
 
-def lumped_periodic_parameters() -> dict[str, float]:
-    """Default lumped track (units in the keys); derivation in the module docstring."""
+def lumped_periodic_parameter_specs() -> dict[str, ParameterSpec]:
+    """The lumped track's parameters with their defaults; derivation in the module docstring."""
     seat_pad, seat_ballast = 300e6, 159e6  # reference sheet section 3, set T1
     seat_series = seat_pad * seat_ballast / (seat_pad + seat_ballast)
     static = 2.03e8  # source paper: average vertical static stiffness
@@ -35,17 +37,23 @@ def lumped_periodic_parameters() -> dict[str, float]:
     winkler_k = (static / 2) ** (4 / 3) / (4 * EI) ** (1 / 3)  # from K = 2k/beta, beta = (k/4EI)^(1/4)
     beta = (winkler_k / (4 * EI)) ** 0.25
     return {
-        "rail_mass_kg": 1.5 * rail_mass_per_m / beta,
-        "sleeper_mass_kg": 150.0 * n_eff,
-        "pad_stiffness_N_per_m": seat_pad * n_eff,
-        "pad_damping_N_s_per_m": 50e3 * n_eff,
-        "ballast_stiffness_N_per_m": seat_ballast * n_eff,
-        "ballast_damping_N_s_per_m": 60e3 * n_eff,
-        "stiffness_variation": 0.0846,
-        "sleeper_spacing_m": 0.6,
-        "first_sleeper_x_m": 0.0,
-        "max_internal_step_s": 1e-4,
+        "rail_mass_kg": positive(1.5 * rail_mass_per_m / beta, "kg", "effective rail mass moving with each wheel"),
+        "sleeper_mass_kg": positive(150.0 * n_eff, "kg", "effective sleeper mass under each wheel"),
+        "pad_stiffness_N_per_m": positive(seat_pad * n_eff, "N/m", "effective rail pad stiffness under each wheel, over a sleeper"),
+        "pad_damping_N_s_per_m": non_negative(50e3 * n_eff, "N.s/m", "effective rail pad viscous damping under each wheel"),
+        "ballast_stiffness_N_per_m": positive(seat_ballast * n_eff, "N/m", "effective ballast stiffness under each wheel, over a sleeper"),
+        "ballast_damping_N_s_per_m": non_negative(60e3 * n_eff, "N.s/m", "effective ballast viscous damping under each wheel"),
+        "stiffness_variation": ParameterSpec(0.0846, "", "relative drop alpha of the pad and ballast stiffness from over a "
+                                             "sleeper to mid-span", low=0.0, high=1.0, high_open=True),
+        "sleeper_spacing_m": positive(0.6, "m", "distance between sleepers"),
+        "first_sleeper_x_m": real(0.0, "m", "position of a sleeper along the track (the others every sleeper_spacing_m)"),
+        "max_internal_step_s": positive(1e-4, "s", "largest internal integration step (trapezoidal rule)"),
     }
+
+
+def lumped_periodic_parameters() -> dict[str, float]:
+    """Default lumped track (units in the keys)."""
+    return defaults(lumped_periodic_parameter_specs())
 
 
 class LumpedPeriodicTrack:
@@ -58,13 +66,8 @@ class LumpedPeriodicTrack:
     """
 
     def __init__(self, params: dict[str, float]):
+        require_valid(params, lumped_periodic_parameter_specs(), "lumped_periodic")
         self.p = params
-        for key in ("rail_mass_kg", "sleeper_mass_kg", "pad_stiffness_N_per_m", "ballast_stiffness_N_per_m",
-                    "sleeper_spacing_m", "max_internal_step_s"):
-            if not params[key] > 0:
-                raise ValueError(f"lumped_periodic parameter {key} must be positive, got {params[key]!r}")
-        if not 0 <= params["stiffness_variation"] < 1:
-            raise ValueError(f"lumped_periodic parameter stiffness_variation must lie in [0, 1), got {params['stiffness_variation']!r}")
         self.state = {"x": np.zeros(N_WHEELS * 4)}
 
     def support_factor(self, x: np.ndarray) -> np.ndarray:

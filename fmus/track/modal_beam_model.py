@@ -43,9 +43,31 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fmus.parameters import ParameterSpec, flag, non_negative, positive
+
 N_WHEELS = 4
 WHEEL_RAIL = np.array([0, 1, 0, 1])  # wheels 1, 3 on the right rail (0); 2, 4 on the left rail (1)
 _GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(5)
+
+
+def rail_parameter_specs() -> dict[str, ParameterSpec]:
+    """The UIC60 rail parameters the beam tracks share (reference sheet section 2)."""
+    return {
+        "rail_EI_N_m2": positive(6.38e6, "N.m2", "bending stiffness EI of one rail"),
+        "rail_mass_per_m_kg": positive(60.2, "kg/m", "mass of one rail per metre"),
+        "rail_loss_factor": non_negative(0.02, "", "rail loss factor, as stiffness-proportional damping"),
+        "rail_loss_reference_frequency_Hz": positive(1000.0, "Hz", "frequency at which the rail damping matches the loss factor"),
+    }
+
+
+def modal_numerics_parameter_specs() -> dict[str, ParameterSpec]:
+    """The modal reduction and end-sponge parameters the beam tracks share."""
+    return {
+        "cutoff_frequency_Hz": positive(3000.0, "Hz", "highest natural frequency of the modes kept"),
+        "static_correction": flag(True, "add the residual flexibility of the truncated modes under the wheels"),
+        "end_damping_length_m": non_negative(3.0, "m", "length of the graded damping sponge at each rail end"),
+        "end_damping_N_s_per_m2": non_negative(0.0, "N.s/m2", "peak viscous damping per metre of rail in the end sponges (0: off)"),
+    }
 
 
 @dataclass(frozen=True)
@@ -434,7 +456,6 @@ class ModalBeamTrack:
         'modal': the retained modes with the projected damping plus the residual flexibility and g_cc
         (converges to 'full' as the cut-off rises).
         """
-        from scipy.linalg import solve
 
         freqs = np.atleast_1d(np.asarray(freqs, float))
         dofs, N, _ = self.mesh.interpolation([x])

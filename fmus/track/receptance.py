@@ -46,13 +46,13 @@ def track_parameters(track: str) -> dict[str, float]:
     raise ValueError(f"unknown track model {track!r}; valid: {', '.join(TRACK_MODELS)}")
 
 
-def make_track(track: str, overrides: dict[str, float] | None = None):
+def make_track(track: str, overrides: dict | None = None):
     """An FMI-free track model with its defaults updated by ``overrides`` (unknown keys refused)."""
     params = track_parameters(track)
     for key in overrides or {}:
         if key not in params:
             raise ValueError(f"track model {track} has no parameter {key!r}; valid: {', '.join(params)}")
-    params = params | {k: float(v) for k, v in (overrides or {}).items()}
+    params = params | dict(overrides or {})
     from threadpoolctl import threadpool_limits
 
     from fmus.track.discrete_beam_model import DiscreteBeamTrack

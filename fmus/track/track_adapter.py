@@ -2,11 +2,12 @@
 
 Inputs wheel[i].x (m) and wheel[i].Fz (N, compression positive); outputs rail[i].z (m, down) and
 rail[i].vz (m/s) under each wheel. A concrete adapter sets ``model_factory`` (parameters ->
-TrackModel) and ``parameter_defaults`` (-> dict) and its FMI description.
+TrackModel) and ``model_parameter_specs`` (-> dict of fmus.parameters.ParameterSpec) and its FMI
+description.
 """
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -22,12 +23,12 @@ class TrackAdapter(RailcosimSlave):
     """Track ports over any TrackModel (fmus.model_protocols)."""
 
     model_factory: Callable[[dict], object]
-    parameter_defaults: Callable[[], dict]
+    model_parameter_specs: Callable[[], dict]
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        for name, value in self.parameter_defaults().items():
-            self.add_parameter(name, value, f"{type(self).__name__} parameter {name}")
+        for name, spec in self.model_parameter_specs().items():
+            self.add_parameter(name, spec)
         self.add_wheel_inputs(INPUTS)
         self.add_wheel_outputs(OUTPUTS, body="rail")
 

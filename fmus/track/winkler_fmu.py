@@ -1,21 +1,28 @@
 """FMU adapter of the rail on a continuous Winkler foundation (track model ``winkler``)."""
 from __future__ import annotations
 
+from fmus.fmu_runtime import COMMON_PARAMETER_SPECS
+from fmus.parameters import defaults
 from fmus.track.track_adapter import TrackAdapter
-from fmus.track.winkler_model import WinklerTrack, winkler_parameters
-
+from fmus.track.winkler_model import WinklerTrack, winkler_parameter_specs
 
 FMU_NAME = "winkler"
 FMU_ROLE = "track"
 FMU_SUMMARY = "Euler-Bernoulli rails on a continuous Winkler foundation (analytical check), modal with static correction"
 
 
+def parameter_specs() -> dict:
+    """Every FMU parameter: the runtime's plus the model's."""
+    return COMMON_PARAMETER_SPECS | winkler_parameter_specs()
+
+
 def default_parameters() -> dict:
-    return winkler_parameters()
+    return defaults(parameter_specs())
 
 
 def make_model(params: dict) -> WinklerTrack:
-    return WinklerTrack({k: float(v) for k, v in params.items() if k in winkler_parameters()})
+    specs = winkler_parameter_specs()
+    return WinklerTrack({k: v for k, v in params.items() if k in specs})
 
 
 class WinklerTrackFmu(TrackAdapter):
@@ -23,4 +30,4 @@ class WinklerTrackFmu(TrackAdapter):
 
     description = "railcosim winkler: Euler-Bernoulli rails on a continuous Winkler foundation, modal, vertical"
     model_factory = staticmethod(make_model)
-    parameter_defaults = staticmethod(default_parameters)
+    model_parameter_specs = staticmethod(winkler_parameter_specs)

@@ -23,10 +23,14 @@ import math
 
 import numpy as np
 
-from fmus.track.modal_beam_model import N_WHEELS, BeamMesh, BeamSection, ModalBeamTrack, sponge_profile
+from fmus.parameters import ParameterSpec, defaults, non_negative, positive, real, require_valid
+from fmus.track.modal_beam_model import (
+    N_WHEELS, BeamMesh, BeamSection, ModalBeamTrack, modal_numerics_parameter_specs, rail_parameter_specs,
+    sponge_profile,
+)
 
-__all__ = ["N_WHEELS", "WinklerTrack", "winkler_parameters", "winkler_k_for_stiffness", "hetenyi_deflection",
-           "fryba_steady_deflection", "infinite_beam_receptance"]
+__all__ = ["N_WHEELS", "WinklerTrack", "fryba_steady_deflection", "hetenyi_deflection", "infinite_beam_receptance",
+           "winkler_k_for_stiffness", "winkler_parameter_specs", "winkler_parameters"]
 
 
 def winkler_k_for_stiffness(K: float, EI: float) -> float:
@@ -34,24 +38,22 @@ def winkler_k_for_stiffness(K: float, EI: float) -> float:
     return (K / 2) ** (4 / 3) / (4 * EI) ** (1 / 3)
 
 
-def winkler_parameters() -> dict[str, float]:
-    """Default winkler track (units in the keys); sources in the module docstring."""
-    EI = 6.38e6
-    return {
-        "rail_EI_N_m2": EI,
-        "rail_mass_per_m_kg": 60.2,
-        "rail_loss_factor": 0.02,
-        "rail_loss_reference_frequency_Hz": 1000.0,
-        "foundation_stiffness_N_per_m2": winkler_k_for_stiffness(2.03e8, EI),
-        "foundation_damping_N_s_per_m2": 1e5,
-        "track_start_x_m": -9.0,
-        "track_length_m": 36.0,
-        "element_length_m": 0.15,
-        "cutoff_frequency_Hz": 3000.0,
-        "static_correction": 1.0,
-        "end_damping_length_m": 3.0,
-        "end_damping_N_s_per_m2": 0.0,
-    }
+def winkler_parameter_specs() -> dict[str, ParameterSpec]:
+    """The winkler track's parameters with their defaults; sources in the module docstring."""
+    rail = rail_parameter_specs()
+    k = winkler_k_for_stiffness(2.03e8, rail["rail_EI_N_m2"].default)
+    return rail | {
+        "foundation_stiffness_N_per_m2": positive(k, "N/m2", "Winkler foundation modulus under one rail"),
+        "foundation_damping_N_s_per_m2": non_negative(1e5, "N.s/m2", "viscous damping of the foundation per metre of rail"),
+        "track_start_x_m": real(-9.0, "m", "start of the modelled rail"),
+        "track_length_m": positive(36.0, "m", "length of the modelled rail"),
+        "element_length_m": positive(0.15, "m", "target finite-element length (the rail is split into equal elements)"),
+    } | modal_numerics_parameter_specs()
+
+
+def winkler_parameters() -> dict[str, float | bool]:
+    """Default winkler track (units in the keys)."""
+    return defaults(winkler_parameter_specs())
 
 
 def hetenyi_deflection(x, F: float, k: float, EI: float) -> np.ndarray:
@@ -103,15 +105,12 @@ class WinklerTrack(ModalBeamTrack):
 
     def __init__(self, params: dict[str, float]):
         p = {**winkler_parameters(), **params}
-        for key in ("rail_EI_N_m2", "rail_mass_per_m_kg", "foundation_stiffness_N_per_m2", "track_length_m",
-                    "element_length_m", "cutoff_frequency_Hz"):
-            if not float(p[key]) > 0:
-                raise ValueError(f"winkler parameter {key} must be positive, got {p[key]!r}")
-        for key in ("rail_loss_factor", "foundation_damping_N_s_per_m2", "end_damping_length_m", "end_damping_N_s_per_m2"):
-            if not float(p[key]) >= 0:
-                raise ValueError(f"winkler parameter {key} must be non-negative, got {p[key]!r}")
+        require_valid(p, winkler_parameter_specs(), "winkler")
+        if p["element_length_m"] > 0.5 * p["track_length_m"]:
+            raise ValueError(f"winkler parameter element_length_m ({p['element_length_m']!r} m) must be at most half "
+                             f"the track_length_m ({p['track_length_m']!r} m): the rail needs at least two elements")
         self.p = p
-        n_el = max(2, int(round(float(p["track_length_m"]) / float(p["element_length_m"]))))
+        n_el = int(round(float(p["track_length_m"]) / float(p["element_length_m"])))
         le = float(p["track_length_m"]) / n_el
         self.section = BeamSection(float(p["rail_EI_N_m2"]), math.inf, float(p["rail_mass_per_m_kg"]), 0.0)
         mesh = BeamMesh(float(p["track_start_x_m"]), le, n_el, self.section)
@@ -123,7 +122,7 @@ class WinklerTrack(ModalBeamTrack):
         eta, f_ref = float(p["rail_loss_factor"]), float(p["rail_loss_reference_frequency_Hz"])
         if eta > 0:
             C += eta / (2 * math.pi * f_ref) * Kb
-        super().__init__(mesh, K, M, C, float(p["cutoff_frequency_Hz"]), static_correction=p["static_correction"] > 0.5)
+        super().__init__(mesh, K, M, C, float(p["cutoff_frequency_Hz"]), static_correction=p["static_correction"])
 
     @property
     def k(self) -> float:

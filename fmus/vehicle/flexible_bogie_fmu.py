@@ -8,7 +8,9 @@ the creepage kinematics ``.vx_slip``, ``.vy``, ``.omega_z``, ``.V``. Parameters:
 """
 from __future__ import annotations
 
-from fmus.vehicle.flexible_bogie_model import PARAMETER_SETS, FlexibleBogie, flexible_bogie_parameters, resolve_parameters
+from fmus.fmu_runtime import COMMON_PARAMETER_SPECS
+from fmus.parameters import defaults
+from fmus.vehicle.flexible_bogie_model import FlexibleBogie, flexible_bogie_parameter_specs, resolve_parameters
 from fmus.vehicle.vehicle_adapter import CONTRACT_OUTPUTS, NORMAL_FORCE_INPUT, VehicleAdapter
 
 INPUTS = (NORMAL_FORCE_INPUT,
@@ -26,13 +28,18 @@ FMU_ROLE = "vehicle"
 FMU_SUMMARY = "discrete-continuous freight bogie: flexible rotating wheelsets (FE, modal), wheel rings, 6-DOF frame"
 
 
+def parameter_specs() -> dict:
+    """Every FMU parameter: the runtime's plus the model's (``parameter_set`` and the numeric ones)."""
+    return COMMON_PARAMETER_SPECS | flexible_bogie_parameter_specs()
+
+
 def default_parameters() -> dict:
-    return flexible_bogie_parameters()
+    return defaults(parameter_specs())
 
 
 def make_model(params: dict) -> FlexibleBogie:
-    defaults = flexible_bogie_parameters()
-    return FlexibleBogie(resolve_parameters({k: v for k, v in params.items() if k in defaults}))
+    specs = flexible_bogie_parameter_specs()
+    return FlexibleBogie(resolve_parameters({k: v for k, v in params.items() if k in specs}))
 
 
 class FlexibleBogieVehicle(VehicleAdapter):
@@ -42,10 +49,4 @@ class FlexibleBogieVehicle(VehicleAdapter):
     inputs = INPUTS
     outputs = OUTPUTS
     model_factory = staticmethod(make_model)
-    parameter_defaults = staticmethod(default_parameters)
-
-    def parameter_description(self, name: str) -> str:
-        if name == "parameter_set":
-            return (f"parameter set: one of {', '.join(PARAMETER_SETS)}; numeric parameters that differ from the "
-                    "default set override it")
-        return f"flexible bogie parameter {name}"
+    model_parameter_specs = staticmethod(flexible_bogie_parameter_specs)

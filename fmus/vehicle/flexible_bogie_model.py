@@ -61,6 +61,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fmus.lti_integrator import FirstOrderHoldIntegrator
+from fmus.parameters import ParameterSpec, choice, defaults, flag, non_negative, positive, real, require_valid
 from fmus.vehicle.wheelset_beam import (
     DOFS_PER_NODE, UX, UZ, Material, Ring, ShaftSegment, WheelsetFE, assemble_wheelset, mesh_nodes,
 )
@@ -71,69 +72,77 @@ N_LOADS = 16  # Fz, Fx, Fy, Mz for the four wheels
 FRAME_DOFS = ("x", "y", "z", "roll", "pitch", "yaw")
 
 
-def _default_set() -> dict[str, float]:
-    """Default freight bogie (units in the keys). Sources: [paper] the seed paper, [sheet §n] the reference
-    sheet /work/shared/reference/vehicle_track_data.md, [MB1] Manchester benchmark vehicle 1 as quoted in the
-    sheet, [calc] derived (docs/vehicle_models.md), [estimate] engineering choice inside the sheet's range."""
+def numeric_parameter_specs() -> dict[str, ParameterSpec]:
+    """The model parameters of the default freight bogie (every one but ``parameter_set``). Sources: [paper] the
+    seed paper, [sheet §n] the reference sheet /work/shared/reference/vehicle_track_data.md, [MB1] Manchester
+    benchmark vehicle 1 as quoted in the sheet, [calc] derived (docs/vehicle_models.md), [estimate] engineering
+    choice inside the sheet's range."""
     return {
-        "wheelbase_m": 1.80,  # [paper] section 3
-        "static_wheel_load_N": 115e3,  # [paper] 230 kN per axle
-        "speed_m_per_s": 60 / 3.6,  # [paper] Fig. 7a, 60 km/h
-        "leading_wheelset_x0_m": 0.0,  # position of wheelset 1 along the track at t = 0
-        "wheel_radius_m": 0.46,  # [sheet §4, §5] 920 mm new wheel
-        "contact_half_gauge_m": 0.75,  # standard gauge, contact points ~1.5 m apart (as rigid_bogie)
+        "wheelbase_m": positive(1.80, "m", "distance between the two wheelset centres"),  # [paper] section 3
+        "static_wheel_load_N": positive(115e3, "N", "static vertical load of each wheel (half the axle load)"),  # [paper] 230 kN per axle
+        "speed_m_per_s": non_negative(60 / 3.6, "m/s", "constant running speed"),  # [paper] Fig. 7a, 60 km/h
+        "leading_wheelset_x0_m": real(0.0, "m", "position of wheelset 1 (the leading one) along the track at t = 0"),
+        "wheel_radius_m": positive(0.46, "m", "rolling radius of the wheels"),  # [sheet §4, §5] 920 mm new wheel
+        "contact_half_gauge_m": positive(0.75, "m", "lateral distance of each wheel's contact point from the track centre"),  # standard gauge, as rigid_bogie
         # axle: stepped shaft [sheet §4] 0.16-0.18 m body, ~2.2 m long; seat/journal sizes [estimate]
-        "axle_length_m": 2.2,
-        "axle_body_diameter_m": 0.17,
-        "wheel_seat_diameter_m": 0.20,
-        "wheel_seat_length_m": 0.18,
-        "axle_transition_diameter_m": 0.165,
-        "axle_transition_length_m": 0.08,
-        "journal_diameter_m": 0.13,
-        "journal_length_m": 0.20,  # journal centres (axle boxes) at +-(L/2 - journal/2) = +-1.0 m
-        "young_modulus_Pa": 2.1e11,  # [paper] E = 210 GPa
-        "poisson_ratio": 0.3,  # [paper]
-        "density_kg_per_m3": 7850.0,  # steel [lit]
-        "material_retardation_time_s": 3.2e-5,  # [calc] Kelvin-Voigt tau = 2 zeta / omega: zeta 1 % at 100 Hz
+        "axle_length_m": positive(2.2, "m", "overall length of the axle, journal end to journal end"),
+        "axle_body_diameter_m": positive(0.17, "m", "diameter of the axle body between the wheel seats"),
+        "wheel_seat_diameter_m": positive(0.20, "m", "diameter of the axle at the wheel seats (the wheel bore)"),
+        "wheel_seat_length_m": positive(0.18, "m", "length of each wheel seat along the axle"),
+        "axle_transition_diameter_m": positive(0.165, "m", "diameter of the axle between wheel seat and journal"),
+        "axle_transition_length_m": positive(0.08, "m", "length of the axle between wheel seat and journal"),
+        "journal_diameter_m": positive(0.13, "m", "diameter of the axle journals (in the axle boxes)"),
+        "journal_length_m": positive(0.20, "m", "length of each journal; the axle boxes sit at the journal centres"),  # at +-(L/2 - journal/2) = +-1.0 m
+        "young_modulus_Pa": positive(2.1e11, "Pa", "Young's modulus of the wheelset steel"),  # [paper] E = 210 GPa
+        "poisson_ratio": ParameterSpec(0.3, "", "Poisson's ratio of the wheelset steel", low=0.0, high=0.5, high_open=True),  # [paper]
+        "density_kg_per_m3": positive(7850.0, "kg/m3", "density of the wheelset steel"),  # steel [lit]
+        "material_retardation_time_s": non_negative(3.2e-5, "s", "Kelvin-Voigt retardation time of the wheelset material damping"),  # [calc] tau = 2 zeta / omega: zeta 1 % at 100 Hz
         # wheel [calc] geometry of a 920 mm freight wheel, total 360 kg [sheet §4]
-        "rim_inner_radius_m": 0.39,
-        "rim_width_m": 0.135,
-        "web_thickness_m": 0.035,
-        "hub_outer_radius_m": 0.14,
-        "hub_length_m": 0.19,
-        "membrane_rotational_stiffness_N_m_per_rad": 1.7e7,  # [calc] tuned: first 1-ND wheelset mode 80-100 Hz [paper]
-        "membrane_axial_stiffness_N_per_m": 9.0e8,  # [calc] tuned: 0-ND mode 230-350 Hz [paper]
-        "axlebox_mass_kg": 60.0,  # [estimate] unsprung mass per wheel then ~0.65 t [sheet §4: 0.55-0.75 t]
+        "rim_inner_radius_m": positive(0.39, "m", "inner radius of the wheel rim (rim from here to the wheel radius)"),
+        "rim_width_m": positive(0.135, "m", "axial width of the wheel rim"),
+        "web_thickness_m": positive(0.035, "m", "axial thickness of the wheel web between hub and rim"),
+        "hub_outer_radius_m": positive(0.14, "m", "outer radius of the wheel hub (hub from the wheel seat to here)"),
+        "hub_length_m": positive(0.19, "m", "axial length of the wheel hub"),
+        "membrane_rotational_stiffness_N_m_per_rad": positive(
+            1.7e7, "N.m/rad", "rotational stiffness of the wheel web (membrane) about a wheel diameter"),  # [calc] tuned: first 1-ND wheelset mode 80-100 Hz [paper]
+        "membrane_axial_stiffness_N_per_m": positive(
+            9.0e8, "N/m", "axial stiffness of the wheel web (membrane) between hub and rim"),  # [calc] tuned: 0-ND mode 230-350 Hz [paper]
+        "axlebox_mass_kg": positive(60.0, "kg", "mass of each axle box, lumped at its journal centre"),  # [estimate] unsprung mass per wheel then ~0.65 t [sheet §4: 0.55-0.75 t]
         # frame [sheet §4] 1.5-2.0 t, pitch 1.5-2.5e3 kg m^2; roll/yaw [estimate] as rigid_bogie
-        "frame_mass_kg": 1800.0,
-        "frame_roll_inertia_kg_m2": 1600.0,
-        "frame_pitch_inertia_kg_m2": 2000.0,
-        "frame_yaw_inertia_kg_m2": 3400.0,  # [calc] ~ roll + pitch (flat frame, perpendicular-axis theorem)
-        "frame_cg_height_above_axle_m": 0.15,  # [estimate]
+        "frame_mass_kg": positive(1800.0, "kg", "mass of the bogie frame"),
+        "frame_roll_inertia_kg_m2": positive(1600.0, "kg.m2", "roll moment of inertia of the bogie frame about its centre of gravity"),
+        "frame_pitch_inertia_kg_m2": positive(2000.0, "kg.m2", "pitch moment of inertia of the bogie frame about its centre of gravity"),
+        "frame_yaw_inertia_kg_m2": positive(3400.0, "kg.m2", "yaw moment of inertia of the bogie frame about its centre of gravity"),  # [calc] ~ roll + pitch (flat frame, perpendicular-axis theorem)
+        "frame_cg_height_above_axle_m": real(0.15, "m", "height of the frame's centre of gravity above the axle centre lines"),  # [estimate]
         # primary suspension per axle box
-        "primary_vertical_stiffness_N_per_m": 1.4e6,  # [sheet §4] 1.2-1.6 MN/m laden
-        "primary_vertical_damping_N_s_per_m": 4e3,  # [MB1] 4e3 N s/m
-        "primary_longitudinal_stiffness_N_per_m": 3.1e7,  # [estimate] order of MB1's longitudinal value (not in the sheet)
-        "primary_longitudinal_damping_N_s_per_m": 4e3,  # [estimate]
-        "primary_lateral_stiffness_N_per_m": 3.7e6,  # [estimate] order of MB1's lateral value (not in the sheet)
-        "primary_lateral_damping_N_s_per_m": 4e3,  # [estimate]
+        "primary_vertical_stiffness_N_per_m": positive(1.4e6, "N/m", "vertical stiffness of the primary suspension, per axle box"),  # [sheet §4] 1.2-1.6 MN/m laden
+        "primary_vertical_damping_N_s_per_m": non_negative(4e3, "N.s/m", "vertical viscous damping of the primary suspension, per axle box"),  # [MB1] 4e3 N s/m
+        "primary_longitudinal_stiffness_N_per_m": positive(3.1e7, "N/m", "longitudinal stiffness of the primary suspension, per axle box"),  # [estimate] order of MB1's longitudinal value (not in the sheet)
+        "primary_longitudinal_damping_N_s_per_m": non_negative(4e3, "N.s/m", "longitudinal viscous damping of the primary suspension, per axle box"),  # [estimate]
+        "primary_lateral_stiffness_N_per_m": positive(3.7e6, "N/m", "lateral stiffness of the primary suspension, per axle box"),  # [estimate] order of MB1's lateral value (not in the sheet)
+        "primary_lateral_damping_N_s_per_m": non_negative(4e3, "N.s/m", "lateral viscous damping of the primary suspension, per axle box"),  # [estimate]
         # secondary suspension per side
-        "secondary_half_spacing_m": 1.0,  # as rigid_bogie
-        "secondary_height_above_frame_cg_m": 0.2,  # [estimate]
-        "secondary_vertical_stiffness_N_per_m": 4.3e5,  # [MB1]
-        "secondary_vertical_damping_N_s_per_m": 2e4,  # [MB1]
-        "secondary_lateral_stiffness_N_per_m": 1.6e5,  # [estimate] order of MB1 (not in the sheet)
-        "secondary_lateral_damping_N_s_per_m": 2e4,  # [estimate]
-        "secondary_longitudinal_stiffness_N_per_m": 1.6e5,  # [estimate]
-        "secondary_longitudinal_damping_N_s_per_m": 2e4,  # [estimate]
+        "secondary_half_spacing_m": positive(1.0, "m", "lateral distance of each secondary suspension from the bogie centre"),  # as rigid_bogie
+        "secondary_height_above_frame_cg_m": real(0.2, "m", "height of the secondary suspension above the frame's centre of gravity"),  # [estimate]
+        "secondary_vertical_stiffness_N_per_m": positive(4.3e5, "N/m", "vertical stiffness of the secondary suspension, per side"),  # [MB1]
+        "secondary_vertical_damping_N_s_per_m": non_negative(2e4, "N.s/m", "vertical viscous damping of the secondary suspension, per side"),  # [MB1]
+        "secondary_lateral_stiffness_N_per_m": positive(1.6e5, "N/m", "lateral stiffness of the secondary suspension, per side"),  # [estimate] order of MB1 (not in the sheet)
+        "secondary_lateral_damping_N_s_per_m": non_negative(2e4, "N.s/m", "lateral viscous damping of the secondary suspension, per side"),  # [estimate]
+        "secondary_longitudinal_stiffness_N_per_m": positive(1.6e5, "N/m", "longitudinal stiffness of the secondary suspension, per side"),  # [estimate]
+        "secondary_longitudinal_damping_N_s_per_m": non_negative(2e4, "N.s/m", "longitudinal viscous damping of the secondary suspension, per side"),  # [estimate]
         # numerics
-        "mode_cutoff_Hz": 2000.0,  # retained modes; static correction adds the rest statically
-        "axle_max_element_length_m": 0.05,  # FE mesh of the axle (converged to <0.01 % below 1 kHz)
-        "static_correction": 1.0,  # 1 = add residual-flexibility vectors for the contact loads
-        "rotary_inertia": 1.0,  # 1 = Rayleigh beam (cross-section rotary inertia), 0 = pure Euler-Bernoulli
-        "shear_deformation": 0.0,  # 1 = Timoshenko axle elements (shear + rotary inertia); 0 = as the paper
-        "rotating_damping": 1.0,  # 1 = circulatory terms of Kelvin-Voigt damping in the spinning wheelsets
+        "mode_cutoff_Hz": positive(2000.0, "Hz", "highest natural frequency of the modes kept in the reduced model"),  # static correction adds the rest statically
+        "axle_max_element_length_m": positive(0.05, "m", "largest finite-element length of the axle mesh"),  # converged to <0.01 % below 1 kHz
+        "static_correction": flag(True, "add the residual flexibility of the discarded modes for the contact loads"),
+        "rotary_inertia": flag(True, "Rayleigh axle beam (cross-section rotary inertia); false: pure Euler-Bernoulli"),
+        "shear_deformation": flag(False, "Timoshenko axle elements (shear deformation and rotary inertia); false as the paper"),
+        "rotating_damping": flag(True, "circulatory terms of the Kelvin-Voigt damping in the spinning wheelsets"),
     }
+
+
+def _default_set() -> dict[str, float | bool]:
+    """The numeric parameters of the default set."""
+    return defaults(numeric_parameter_specs())
 
 
 PARAMETER_SETS = {
@@ -158,19 +167,26 @@ def parameter_set(name: str) -> dict[str, float]:
     return _default_set() | PARAMETER_SETS[name]
 
 
+def flexible_bogie_parameter_specs() -> dict[str, ParameterSpec]:
+    """Every FMU parameter of the model: ``parameter_set`` plus the numeric parameters of the default set."""
+    return {"parameter_set": choice("default", tuple(PARAMETER_SETS),
+                                    "named parameter set; numeric parameters that differ from the default set's "
+                                    "value override it")} | numeric_parameter_specs()
+
+
 def flexible_bogie_parameters() -> dict:
     """FMU parameters with defaults: ``parameter_set`` plus every numeric parameter of the default set."""
-    return {"parameter_set": "default"} | _default_set()
+    return defaults(flexible_bogie_parameter_specs())
 
 
-def resolve_parameters(params: dict) -> dict[str, float]:
+def resolve_parameters(params: dict) -> dict[str, float | bool]:
     """The numeric parameters: the chosen set, overridden by values that differ from the default set."""
-    name = str(params.get("parameter_set", "default"))
-    base = parameter_set(name)
+    require_valid(params, flexible_bogie_parameter_specs(), "flexible_bogie")
+    base = parameter_set(params.get("parameter_set", "default"))
     default = _default_set()
     for key, value in params.items():
-        if key in default and float(value) != default[key]:
-            base[key] = float(value)
+        if key in default and value != default[key]:
+            base[key] = value
     return base
 
 
@@ -186,6 +202,10 @@ def wheel_inertias(p: dict[str, float]) -> dict[str, float]:
     """[calc] ring (rim + outer half of the web) and hub part (hub + inner half of the web) of one wheel."""
     rho = p["density_kg_per_m3"]
     r_bore = 0.5 * p["wheel_seat_diameter_m"]
+    if not r_bore < p["hub_outer_radius_m"] < p["rim_inner_radius_m"] < p["wheel_radius_m"]:
+        raise ValueError("flexible_bogie parameters must satisfy wheel_seat_diameter_m/2 < hub_outer_radius_m < "
+                         f"rim_inner_radius_m < wheel_radius_m, got {r_bore!r}, {p['hub_outer_radius_m']!r}, "
+                         f"{p['rim_inner_radius_m']!r}, {p['wheel_radius_m']!r}")
     r_split = 0.5 * (p["hub_outer_radius_m"] + p["rim_inner_radius_m"])
     rim = _annulus(rho, p["rim_inner_radius_m"], p["wheel_radius_m"], p["rim_width_m"])
     web_out = _annulus(rho, r_split, p["rim_inner_radius_m"], p["web_thickness_m"])
@@ -211,7 +231,8 @@ def axle_layout(p: dict[str, float]) -> AxleLayout:
     s1 = j0 - p["axle_transition_length_m"]
     s0 = s1 - p["wheel_seat_length_m"]
     if s0 <= 0:
-        raise ValueError("axle dimensions leave no axle body between the wheel seats")
+        raise ValueError("flexible_bogie parameters journal_length_m + axle_transition_length_m + wheel_seat_length_m "
+                         f"({h - s0:g} m) leave no axle body within half the axle_length_m ({h:g} m)")
     half = [(0.0, s0, p["axle_body_diameter_m"]), (s0, s1, p["wheel_seat_diameter_m"]),
             (s1, j0, p["axle_transition_diameter_m"]), (j0, h, p["journal_diameter_m"])]
     segs = [ShaftSegment(-b, -a, d) for a, b, d in reversed(half)] + [ShaftSegment(a, b, d) for a, b, d in half]
@@ -233,7 +254,7 @@ def wheelset_fe(p: dict[str, float], with_axleboxes: bool = True) -> WheelsetFE:
         jj = [int(np.argmin(np.abs(nodes - s * lay.journal_y))) for s in (1.0, -1.0)]
         extra = {j: p["axlebox_mass_kg"] for j in jj}
     return assemble_wheelset(nodes, lay.segments, material, rings, rotary_inertia=bool(p["rotary_inertia"]),
-                             extra_masses=extra, shear_deformation=bool(p.get("shear_deformation", 0.0)))
+                             extra_masses=extra, shear_deformation=bool(p.get("shear_deformation", False)))
 
 
 # --------------------------------------------------------------------------- bogie assembly
@@ -301,7 +322,8 @@ def build_bogie_fe(p: dict[str, float], speed: float | None = None) -> BogieFE:
         K[s, s] += fe.K
         C[s, s] += tau * fe.KV
         G[s, s] += omega_s * fe.G1
-        KC[s, s] += p["rotating_damping"] * tau * omega_s * fe.KR
+        if p["rotating_damping"]:
+            KC[s, s] += tau * omega_s * fe.KR
     M[f0:, f0:] = np.diag([p["frame_mass_kg"]] * 3 + [p["frame_roll_inertia_kg_m2"], p["frame_pitch_inertia_kg_m2"],
                                                       p["frame_yaw_inertia_kg_m2"]])
 
@@ -418,6 +440,7 @@ class FlexibleBogie:
     """
 
     def __init__(self, params: dict[str, float]):
+        require_valid(params, numeric_parameter_specs(), "flexible_bogie")
         self.p = p = dict(params)
         self.fe = fe = build_bogie_fe(p)
         self.reduction = red = modal_reduction(fe.M, fe.K, fe.loads, p["mode_cutoff_Hz"], bool(p["static_correction"]))

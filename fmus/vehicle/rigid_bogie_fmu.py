@@ -1,7 +1,9 @@
 """FMU adapter of the rigid freight bogie (vehicle model ``rigid_bogie``): normal forces in, contract kinematics out."""
 from __future__ import annotations
 
-from fmus.vehicle.rigid_bogie_model import RigidBogie, freight_bogie_rigid_parameters
+from fmus.fmu_runtime import COMMON_PARAMETER_SPECS
+from fmus.parameters import defaults
+from fmus.vehicle.rigid_bogie_model import RigidBogie, rigid_bogie_parameter_specs
 from fmus.vehicle.vehicle_adapter import VehicleAdapter
 
 FMU_NAME = "rigid_bogie"
@@ -9,12 +11,18 @@ FMU_ROLE = "vehicle"
 FMU_SUMMARY = "rigid two-axle freight bogie, vertical"
 
 
+def parameter_specs() -> dict:
+    """Every FMU parameter: the runtime's plus the model's."""
+    return COMMON_PARAMETER_SPECS | rigid_bogie_parameter_specs()
+
+
 def default_parameters() -> dict:
-    return freight_bogie_rigid_parameters()
+    return defaults(parameter_specs())
 
 
 def make_model(params: dict) -> RigidBogie:
-    return RigidBogie({k: float(v) for k, v in params.items() if k in freight_bogie_rigid_parameters()})
+    specs = rigid_bogie_parameter_specs()
+    return RigidBogie({k: v for k, v in params.items() if k in specs})
 
 
 class RigidBogieVehicle(VehicleAdapter):
@@ -22,4 +30,4 @@ class RigidBogieVehicle(VehicleAdapter):
 
     description = "railcosim rigid_bogie: rigid two-axle freight bogie, vertical dynamics"
     model_factory = staticmethod(make_model)
-    parameter_defaults = staticmethod(default_parameters)
+    model_parameter_specs = staticmethod(rigid_bogie_parameter_specs)

@@ -2,12 +2,12 @@
 
 A concrete adapter sets ``inputs`` (rows key, start, description with {i}: wheel[i].key inputs, in
 the order the model's ``advance`` takes them), ``outputs`` (rows key, description: keys of the
-model's ``outputs`` dict), ``model_factory`` (parameters -> VehicleModel), ``parameter_defaults``
-(-> dict) and its FMI description. The model starts at state 0, its static equilibrium.
+model's ``outputs`` dict), ``model_factory`` (parameters -> VehicleModel), ``model_parameter_specs``
+(-> dict of fmus.parameters.ParameterSpec) and its FMI description. The model starts at state 0, its static equilibrium.
 """
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -26,17 +26,14 @@ class VehicleAdapter(RailcosimSlave):
     inputs: tuple = (NORMAL_FORCE_INPUT,)
     outputs: tuple = CONTRACT_OUTPUTS
     model_factory: Callable[[dict], object]
-    parameter_defaults: Callable[[], dict]
+    model_parameter_specs: Callable[[], dict]
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        for name, value in self.parameter_defaults().items():
-            self.add_parameter(name, value, self.parameter_description(name))
+        for name, spec in self.model_parameter_specs().items():
+            self.add_parameter(name, spec)
         self.add_wheel_inputs(self.inputs)
         self.add_wheel_outputs(self.outputs)
-
-    def parameter_description(self, name: str) -> str:
-        return f"{type(self).__name__} parameter {name}"
 
     def build_model(self):
         return self.model_factory(self.params)

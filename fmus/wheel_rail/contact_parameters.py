@@ -3,23 +3,37 @@ from __future__ import annotations
 
 from contact_model.hertz import HertzGeometry
 from contact_model.irregularity import Irregularity, cosine_dip, dipped_joint, no_irregularity, profile_from_file
-from contact_model.normal_contact import WheelRailNormalContact
-from contact_model.tangential_contact import TangentialContact
+from contact_model.normal_contact import NORMAL_MODELS, WheelRailNormalContact
+from contact_model.tangential_contact import CREEP_LAWS, TangentialContact
+from fmus.parameters import ParameterSpec, choice, defaults, non_negative, positive, real
 
 IRREGULARITY_KINDS = ("none", "cosine", "dipped_joint", "file")
 PLACEMENTS = ("deepest", "shift")
 
 
-def irregularity_parameters(rail: str) -> dict[str, float | str]:
-    """Default parameters of the irregularity of ``rail`` ('right' or 'left'): an even rail.
+def irregularity_parameter_specs(rail: str) -> dict[str, ParameterSpec]:
+    """Parameters of the irregularity of ``rail`` ('right' or 'left'); by default an even rail.
 
     kind: none | cosine (depth_m, length_m) | dipped_joint (angle_rad: sum of both slopes, length_m)
     | file. position_m: centre of a cosine dip or joint; for a file, the x of its deepest point
     (placement = deepest) or the shift added to its x column (placement = shift).
     """
     prefix = f"irregularity.{rail}."
-    return {prefix + "kind": "none", prefix + "file": "", prefix + "depth_m": 0.0, prefix + "length_m": 0.05,
-            prefix + "angle_rad": 0.01, prefix + "position_m": 0.0, prefix + "placement": "deepest"}
+    return {
+        prefix + "kind": choice("none", IRREGULARITY_KINDS, f"shape of the {rail} rail's irregularity"),
+        prefix + "file": ParameterSpec("", "", f"CSV profile of the {rail} rail (x_m and z_m or dz_m columns) for kind 'file'"),
+        prefix + "depth_m": non_negative(0.0, "m", f"depth of the cosine dip in the {rail} rail"),
+        prefix + "length_m": positive(0.05, "m", f"length of the cosine dip or dipped joint in the {rail} rail"),
+        prefix + "angle_rad": positive(0.01, "rad", f"dipped joint in the {rail} rail: sum of the two slopes"),
+        prefix + "position_m": real(0.0, "m", f"centre of the {rail} rail's dip or joint; for a file its deepest point "
+                                              "(placement 'deepest') or the shift of its x column (placement 'shift')"),
+        prefix + "placement": choice("deepest", PLACEMENTS, f"how position_m places the {rail} rail's profile file"),
+    }
+
+
+def irregularity_parameters(rail: str) -> dict[str, float | str]:
+    """Default parameters of the irregularity of ``rail``: an even rail."""
+    return defaults(irregularity_parameter_specs(rail))
 
 
 def irregularity_from_parameters(params: dict, rail: str) -> Irregularity:
@@ -34,23 +48,33 @@ def irregularity_from_parameters(params: dict, rail: str) -> Irregularity:
     if kind == "dipped_joint":
         return dipped_joint(float(params[prefix + "angle_rad"]), float(params[prefix + "length_m"]), position)
     if kind == "file":
-        placement = params[prefix + "placement"]
-        if placement not in PLACEMENTS:
-            raise ValueError(f"parameter {prefix}placement must be one of {PLACEMENTS}, got {placement!r}")
-        if placement == "deepest":
+        if params[prefix + "placement"] == "deepest":
             return profile_from_file(params[prefix + "file"], place_deepest_at=position)
         return profile_from_file(params[prefix + "file"], shift=position)
     raise ValueError(f"parameter {prefix}kind must be one of {IRREGULARITY_KINDS}, got {kind!r}")
 
 
-def default_parameters() -> dict[str, float | str]:
-    """Contact geometry (wheel 0.46 m, UIC60 crown 0.30 m; reference sheet section 5), steel, no damping, even rails."""
-    params: dict[str, float | str] = {"wheel_radius_m": 0.46, "rail_crown_radius_m": 0.30, "E_Pa": 210e9, "nu": 0.3,
-                                      "normal_model": "hertz", "contact_damping_N_s_per_m": 0.0,
-                                      "creep_law": "fastsim", "friction_coefficient": 0.3}
+def contact_parameter_specs() -> dict[str, ParameterSpec]:
+    """Contact geometry (wheel 0.46 m, UIC60 crown 0.30 m; reference sheet section 5), steel, no damping,
+    FASTSIM with friction 0.3, even rails."""
+    specs = {
+        "wheel_radius_m": positive(0.46, "m", "wheel rolling radius (the contact's radius along the track)"),
+        "rail_crown_radius_m": positive(0.30, "m", "transverse radius of the rail head crown"),
+        "E_Pa": positive(210e9, "Pa", "Young's modulus of wheel and rail steel"),
+        "nu": ParameterSpec(0.3, "", "Poisson's ratio of wheel and rail steel", low=0.0, high=0.5, high_open=True),
+        "normal_model": choice("hertz", NORMAL_MODELS, "normal contact model"),
+        "contact_damping_N_s_per_m": non_negative(0.0, "N.s/m", "viscous damping of each contact, on the penetration rate"),
+        "creep_law": choice("fastsim", tuple(CREEP_LAWS), "tangential creep-force law ('none': no creep forces)"),
+        "friction_coefficient": non_negative(0.3, "", "wheel-rail coefficient of friction"),
+    }
     for rail in ("right", "left"):
-        params |= irregularity_parameters(rail)
-    return params
+        specs |= irregularity_parameter_specs(rail)
+    return specs
+
+
+def default_parameters() -> dict[str, float | str]:
+    """Every contact parameter with its default."""
+    return defaults(contact_parameter_specs())
 
 
 def _geometry(params: dict) -> HertzGeometry:

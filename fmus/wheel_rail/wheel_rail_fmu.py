@@ -4,8 +4,9 @@ from __future__ import annotations
 import numpy as np
 
 from contact_model.normal_contact import N_WHEELS
-from fmus.fmu_runtime import RailcosimSlave
-from fmus.wheel_rail.contact_parameters import default_parameters, make_model, make_tangential
+from fmus.fmu_runtime import COMMON_PARAMETER_SPECS, RailcosimSlave
+from fmus.parameters import defaults
+from fmus.wheel_rail.contact_parameters import contact_parameter_specs, make_model, make_tangential
 
 FMU_NAME = "hertz"
 FMU_ROLE = "wheel_rail"
@@ -36,6 +37,15 @@ OUTPUTS = (("Fz", "[N] normal contact force on wheel {i}, compression positive")
            ("irregularity", "[m] rail irregularity depth under wheel {i}, positive downward"))
 
 
+def parameter_specs() -> dict:
+    """Every FMU parameter: the runtime's plus the contact's."""
+    return COMMON_PARAMETER_SPECS | contact_parameter_specs()
+
+
+def default_parameters() -> dict:
+    return defaults(parameter_specs())
+
+
 class WheelRailInterface(RailcosimSlave):
     """Normal and tangential contact of four wheels on two rails, each rail with its own irregularity."""
 
@@ -44,8 +54,8 @@ class WheelRailInterface(RailcosimSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.tangential = None
-        for name, value in default_parameters().items():
-            self.add_parameter(name, value, f"wheel-rail contact parameter {name}")
+        for name, spec in contact_parameter_specs().items():
+            self.add_parameter(name, spec)
         for body, key, start, text in INPUTS:
             self.add_wheel_inputs([(key, start, text)], body=body)
         self.add_wheel_outputs(OUTPUTS)

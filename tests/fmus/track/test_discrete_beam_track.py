@@ -16,8 +16,8 @@ from fmus.track.modal_beam_model import (BeamMesh, BeamSection, clamped_complian
                                          shape_w, shape_w_dx)
 
 UIC60 = BeamSection(6.38e6, 2.5e8, 60.2, 0.2385)
-SHORT = {"n_bays": 40.0, "track_start_x_m": -3.0}  # 40 bays, centre sleeper at x = 9 m
-STATIC_ONLY = {"cutoff_frequency_Hz": 100.0, "static_correction": 0.0}  # the full-FE statics need no modes
+SHORT = {"n_bays": 40, "track_start_x_m": -3.0}  # 40 bays, centre sleeper at x = 9 m
+STATIC_ONLY = {"cutoff_frequency_Hz": 100.0, "static_correction": False}  # the full-FE statics need no modes
 
 
 @pytest.fixture(scope="module")
@@ -69,7 +69,7 @@ def test_static_stiffness_along_a_bay_is_mesh_independent():
     offsets = np.linspace(0.0, 0.6, 13)
     curves, naive = [], []
     for epb in (2, 3, 4, 8):
-        m = DiscreteBeamTrack(SHORT | {"elements_per_bay": float(epb), **STATIC_ONLY})
+        m = DiscreteBeamTrack(SHORT | {"elements_per_bay": epb, **STATIC_ONLY})
         xs = m.centre_sleeper_x()
         curves.append([m.static_stiffness(xs + d) for d in offsets])
         naive.append([1 / (1 / m.static_stiffness(xs + d) - m.mesh.internal_compliance([xs + d])[0]) for d in offsets])
@@ -206,9 +206,9 @@ def test_track_ends_leave_the_receptance_along_20_m_of_travel_unchanged(track):
     """No spurious end effects: at the outermost wheel positions of 20 m of travel (x = -1.8 m and 20 m) the
     point receptance equals that of a 100-bay rail within 0.5 % up to 900 Hz (and 7 % around the
     lightly damped pinned-pinned band edge)."""
-    coarse = {"elements_per_bay": 4.0, **STATIC_ONLY}  # the full FE receptance needs no modes
+    coarse = {"elements_per_bay": 4, **STATIC_ONLY}  # the full FE receptance needs no modes
     default = DiscreteBeamTrack(coarse)
-    long = DiscreteBeamTrack({"n_bays": 100.0, "track_start_x_m": -21.0, **coarse})
+    long = DiscreteBeamTrack({"n_bays": 100, "track_start_x_m": -21.0, **coarse})
     f = np.geomspace(10, 2000, 120)
     for x in (-1.8, 20.0):
         e = np.abs(np.abs(default.receptance(x, f)) / np.abs(long.receptance(x, f)) - 1)
@@ -220,7 +220,7 @@ def test_off_track_wheel_and_bad_parameters_are_refused(track):
     with pytest.raises(ValueError, match="outside the modelled rail"):
         track.initialize(np.array([30.0, 30.0, 28.2, 28.2]), np.full(4, 1e5))
     with pytest.raises(ValueError, match="n_bays"):
-        DiscreteBeamTrack({"n_bays": 0.0})
+        DiscreteBeamTrack({"n_bays": 0})
 
 
 def test_diagonal_modal_step_equals_van_loans_first_order_hold_exponential():
@@ -228,7 +228,7 @@ def test_diagonal_modal_step_equals_van_loans_first_order_hold_exponential():
     [q, q']' = A [q, q'] + B p(t), p linear across the step; the complex diagonal step agrees to 1e-9."""
     from fmus.lti_integrator import FirstOrderHoldIntegrator
 
-    m = DiscreteBeamTrack(SHORT | {"cutoff_frequency_Hz": 1500.0, "elements_per_bay": 4.0})
+    m = DiscreteBeamTrack(SHORT | {"cutoff_frequency_Hz": 1500.0, "elements_per_bay": 4})
     ref = FirstOrderHoldIntegrator(m.A, m.B)
     x0 = np.array([8.0, 8.1, 6.2, 6.3])
     F0 = np.array([115e3, 90e3, 120e3, 100e3])

@@ -17,7 +17,7 @@ from fmus.track.lumped_periodic_model import lumped_periodic_parameters
 from fmus.track.receptance import (compute_receptance, frozen_position, make_track, point_receptance,
                                    static_stiffness)
 
-SHORT = {"n_bays": 40.0, "track_start_x_m": -3.0}
+SHORT = {"n_bays": 40, "track_start_x_m": -3.0}
 
 
 @pytest.fixture(scope="module")

@@ -196,14 +196,14 @@ def test_reduced_model_reproduces_full_fe_modes_and_static_compliance():
     H_red = patterns.T @ rel @ (T @ eta)
     np.testing.assert_allclose(H_red, H_full, rtol=1e-6, atol=1e-6 * np.abs(H_full).max())
     errors = {}
-    for cutoff, corr in ((2000.0, 0.0), (200.0, 0.0), (200.0, 1.0)):
+    for cutoff, corr in ((2000.0, False), (200.0, False), (200.0, True)):
         Tc = FlexibleBogie(undamped(p) | {"static_correction": corr, "mode_cutoff_Hz": cutoff}).reduction.T
         etac = np.linalg.lstsq(Tc.T @ fe.K @ Tc, Tc.T @ loads, rcond=None)[0]
         errors[cutoff, corr] = np.abs(patterns.T @ rel @ (Tc @ etac) - H_full).max() / np.abs(H_full).max()
     print("static compliance errors", errors)
-    assert errors[2000.0, 0.0] < 1e-5  # 2 kHz of modes alone already hold the vertical static compliance
-    assert errors[200.0, 0.0] > 1e-4  # a low cut-off loses some of it ...
-    assert errors[200.0, 1.0] < 1e-6  # ... and the static correction restores it
+    assert errors[2000.0, False] < 1e-5  # 2 kHz of modes alone already hold the vertical static compliance
+    assert errors[200.0, False] > 1e-4  # a low cut-off loses some of it ...
+    assert errors[200.0, True] < 1e-6  # ... and the static correction restores it
 
 
 @pytest.mark.parametrize("kmh", [40, 120])
