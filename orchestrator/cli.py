@@ -50,7 +50,7 @@ def cmd_run(args) -> int:
     try:
         s = run_scenario(scenario, observers)
     except RailcosimError:
-        if log_path is not None:
+        if log_path is not None and log_path.exists():  # a scenario refused before the start writes no log
             print(f"partial log written to {log_path}", file=sys.stderr)
         raise
     print(f"run finished: {s.steps} steps of {scenario.step_ns * 1e-9:g} s in {s.wall_seconds:.2f} s wall "
@@ -65,16 +65,14 @@ def cmd_run(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from orchestrator.execution import check_builtin_parameters, resolve_fmu_paths
+    from orchestrator.execution import check_against_fmus, resolve_fmu_paths
     from orchestrator.slave import FmuSlave
-    from orchestrator.wiring import resolve_wiring
 
     scenario = load_from_args(args)
     paths = resolve_fmu_paths(scenario)
     slaves = {n: FmuSlave(n, p, scenario.fmus[n].parameters) for n, p in paths.items()}
     try:
-        wiring = resolve_wiring(scenario, {n: s.model_description for n, s in slaves.items()})
-        check_builtin_parameters(scenario)
+        wiring = check_against_fmus(scenario, {n: s.model_description for n, s in slaves.items()})
     finally:
         for s in slaves.values():
             s.close()

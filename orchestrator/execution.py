@@ -43,16 +43,23 @@ def resolve_fmu_paths(scenario: Scenario) -> dict[str, Path]:
 
 
 def check_builtin_parameters(scenario: Scenario) -> None:
-    """Build each built-in FMU's FMI-free model from the scenario's parameters, so that a bad value
-    (a missing profile file, a negative mass) is reported before the run with file and key."""
+    """Check each built-in FMU's scenario parameters against its ParameterSpecs (type, finiteness, bounds,
+    choices), then build its FMI-free model from the values that passed, so that a bad value or a bad
+    combination (a missing profile file, a mesh longer than the track) is reported before the run with
+    file and key. Unknown names are left to the wiring check. Raises ScenarioError with every problem."""
     from fmus.build import adapter_module
     from fmus.fmu_runtime import single_threaded_blas
+    from fmus.parameters import parameter_problems
 
     problems = []
     for name, entry in scenario.fmus.items():
         if entry.builtin is None:
             continue
         module = adapter_module(entry.builtin)
+        bad = parameter_problems(entry.parameters, module.parameter_specs())
+        problems += [f"{scenario.file}: fmus.{name}.parameters.{text}" for text in bad]
+        if bad:
+            continue
         try:
             with single_threaded_blas():
                 module.make_model(module.default_parameters() | entry.parameters)
@@ -60,6 +67,24 @@ def check_builtin_parameters(scenario: Scenario) -> None:
             problems.append(f"{scenario.file}: fmus.{name}.parameters: {exc}")
     if problems:
         raise ScenarioError(problems)
+
+
+def check_against_fmus(scenario: Scenario, model_descriptions: dict) -> Wiring:
+    """The checks ``validate`` and ``run`` share: wiring and parameter names against the FMUs'
+    model descriptions, then the built-in FMUs' parameter values; raises ScenarioError with every problem."""
+    problems = []
+    wiring = None
+    try:
+        wiring = resolve_wiring(scenario, model_descriptions)
+    except ScenarioError as exc:
+        problems += exc.problems
+    try:
+        check_builtin_parameters(scenario)
+    except ScenarioError as exc:
+        problems += exc.problems
+    if problems:
+        raise ScenarioError(problems)
+    return wiring
 
 
 def _port(var) -> PortInfo:
@@ -144,8 +169,7 @@ def run_scenario(scenario: Scenario, observers: list[Observer] = ()) -> RunSumma
         paths = resolve_fmu_paths(scenario)
         for name, entry in scenario.fmus.items():
             slaves[name] = FmuSlave(name, paths[name], entry.parameters)
-        wiring = resolve_wiring(scenario, {n: s.model_description for n, s in slaves.items()})
-        check_builtin_parameters(scenario)
+        wiring = check_against_fmus(scenario, {n: s.model_description for n, s in slaves.items()})
         for name in wiring.order:
             slaves[name].select_ports(wiring.inputs[name], wiring.outputs[name])
         scheme = make_scheme({n: slaves[n] for n in wiring.order}, wiring, scenario.coupling)

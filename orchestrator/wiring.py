@@ -2,7 +2,9 @@
 
 Patterns: ``instance.wheel[*].z`` pairs with ``instance.wheel[*].Fz`` index by index. Checks:
 instance and variable exist (close names suggested), source is an output, target an input,
-both Real, no input fed twice; parameters exist with a matching type. The master only works with
+both Real, no input fed twice; parameters exist, and for FMUs from other tools their values have
+the declared type (built-in FMUs' values are checked in full against their ParameterSpecs by
+orchestrator.execution.check_builtin_parameters). The master only works with
 the index arrays made here, never with value references.
 """
 from __future__ import annotations
@@ -13,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fmus.parameters import type_problem
 from orchestrator.errors import ScenarioError
 from orchestrator.scenario import Scenario
 
@@ -78,10 +81,8 @@ def resolve_wiring(scenario: Scenario, model_descriptions: dict) -> Wiring:
                 close = difflib.get_close_matches(pname, params, n=3)
                 hint = f"; close: {', '.join(close)}" if close else f"; parameters: {', '.join(sorted(params))}"
                 problems.append(f"{where}: fmus.{name}.parameters.{pname}: FMU '{entry.source}' has no parameter '{pname}'{hint}")
-            elif var.type == "Real" and (isinstance(value, bool) or not isinstance(value, (int, float))):
-                problems.append(f"{where}: fmus.{name}.parameters.{pname} must be a number (Real), got {value!r}")
-            elif var.type == "String" and not isinstance(value, str):
-                problems.append(f"{where}: fmus.{name}.parameters.{pname} must be a string, got {value!r}")
+            elif entry.builtin is None and (problem := type_problem(value, var.type)):
+                problems.append(f"{where}: fmus.{name}.parameters.{pname}: {problem}")
 
     connections: list[tuple[str, str, str, str]] = []
     fed: dict[tuple[str, str], str] = {}

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 
-from orchestrator.errors import CouplingError, FmuError
+from orchestrator.errors import CouplingError, FmuError, ScenarioError
 from orchestrator.execution import run_scenario
 from orchestrator.log_reader import inspect_log
 from orchestrator.mcap_log import McapObserver
@@ -44,6 +44,17 @@ def test_fmu_failing_at_step_n(failing_track_fmu, short_scenario, tmp_path, buil
     assert len(steps) == 4  # steps 1-4 accepted, the 5th failed
     logs = [m.data for t, m in msgs if t == "/cosim/log"]
     assert any(b"fmi2DoStep" in d for d in logs)
+
+
+def test_a_foreign_fmus_parameter_of_the_wrong_fmi_type_is_refused_before_the_run(failing_track_fmu, short_scenario,
+                                                                                  built_fmus):
+    """FMI 2.0 types: the master would have set int(5.5) = 5 and bool("false") = True silently."""
+    scenario = short_scenario(track=str(failing_track_fmu))
+    scenario.fmus["track"].parameters["fail_at_step"] = 5.5
+    with pytest.raises(ScenarioError) as info:
+        run_scenario(scenario)
+    assert info.value.problems == [f"{scenario.file}: fmus.track.parameters.fail_at_step: expected an Integer "
+                                   "(a whole number, no decimal point), got 5.5"]
 
 
 def test_nonconvergence_is_an_error_with_a_partial_log(short_scenario, tmp_path, built_fmus):
