@@ -29,5 +29,6 @@ class WinklerTrackFmu(TrackAdapter):
     """Two Euler-Bernoulli rails on a Winkler foundation (modal), loaded by four moving wheels."""
 
     description = "railcosim winkler: Euler-Bernoulli rails on a continuous Winkler foundation, modal, vertical"
+    direct_feedthrough = True  # static correction: the rail deflection follows the present loads
     model_factory = staticmethod(make_model)
     model_parameter_specs = staticmethod(winkler_parameter_specs)

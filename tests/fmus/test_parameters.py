@@ -101,7 +101,7 @@ def test_the_built_fmu_declares_exactly_the_specs(built_fmus, name):
     ("rigid_bogie", {"frame_mass_kg": 0.0}, "frame_mass_kg: expected a finite number in (0, inf) kg, got 0.0"),
     ("lumped_periodic", {"first_sleeper_x_m": math.nan}, "first_sleeper_x_m: expected a finite number m, got nan"),
     ("discrete_beam", {"n_bays": 0}, "n_bays: expected a whole number in [1, inf), got 0"),
-    ("winkler", {"input_interpolation": "cubic"}, "input_interpolation: expected one of 'linear', 'hold', got 'cubic'"),
+    ("winkler", {"input_interpolation": "cubic"}, "input_interpolation: expected one of 'hold', 'linear', got 'cubic'"),
     ("hertz", {"creep_law": "kalker"}, "creep_law: expected one of 'none', 'linear', 'fastsim', 'she', got 'kalker'"),
 ])
 def test_a_bad_value_set_by_another_master_fails_the_fmu_naming_the_parameter(built_fmus, name, values, text):
