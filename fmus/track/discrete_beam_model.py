@@ -46,14 +46,16 @@ def discrete_beam_parameter_specs() -> dict[str, ParameterSpec]:
     """The discrete_beam track's parameters with their defaults; sources in the module docstring."""
     return rail_parameter_specs() | {
         "rail_kGA_N": positive(2.5e8, "N", "shear stiffness kGA of one rail (Timoshenko)"),
-        "rail_rotary_inertia_kg_m": non_negative(0.2385, "kg.m", "rotary inertia rho I of the rail cross-section per metre"),
+        "rail_rotary_inertia_kg_m": non_negative(
+            0.2385, "kg.m", "rotary inertia rho I of the rail cross-section per metre"),
         "pad_stiffness_N_per_m": positive(300e6, "N/m", "stiffness of one rail pad (one rail seat)"),
         "pad_damping_N_s_per_m": non_negative(50e3, "N.s/m", "viscous damping of one rail pad"),
         "sleeper_mass_kg": positive(150.0, "kg", "mass of a half sleeper (one rail seat)"),
         "ballast_stiffness_N_per_m": positive(159e6, "N/m", "ballast stiffness under one rail seat"),
         "ballast_damping_N_s_per_m": non_negative(60e3, "N.s/m", "ballast viscous damping under one rail seat"),
         "sleeper_spacing_m": positive(0.6, "m", "distance between sleepers"),
-        "first_sleeper_x_m": real(0.0, "m", "position of a sleeper along the track (the others every sleeper_spacing_m)"),
+        "first_sleeper_x_m": real(
+            0.0, "m", "position of a sleeper along the track (the others every sleeper_spacing_m)"),
         "track_start_x_m": real(-9.0, "m", "start of the modelled rail (snapped to the sleeper grid)"),
         "n_bays": count(60, "number of sleeper bays of the modelled rail"),
         "elements_per_bay": count(8, "finite elements per sleeper bay"),

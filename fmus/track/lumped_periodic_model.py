@@ -39,14 +39,20 @@ def lumped_periodic_parameter_specs() -> dict[str, ParameterSpec]:
     return {
         "rail_mass_kg": positive(1.5 * rail_mass_per_m / beta, "kg", "effective rail mass moving with each wheel"),
         "sleeper_mass_kg": positive(150.0 * n_eff, "kg", "effective sleeper mass under each wheel"),
-        "pad_stiffness_N_per_m": positive(seat_pad * n_eff, "N/m", "effective rail pad stiffness under each wheel, over a sleeper"),
-        "pad_damping_N_s_per_m": non_negative(50e3 * n_eff, "N.s/m", "effective rail pad viscous damping under each wheel"),
-        "ballast_stiffness_N_per_m": positive(seat_ballast * n_eff, "N/m", "effective ballast stiffness under each wheel, over a sleeper"),
-        "ballast_damping_N_s_per_m": non_negative(60e3 * n_eff, "N.s/m", "effective ballast viscous damping under each wheel"),
-        "stiffness_variation": ParameterSpec(0.0846, "", "relative drop alpha of the pad and ballast stiffness from over a "
-                                             "sleeper to mid-span", low=0.0, high=1.0, high_open=True),
+        "pad_stiffness_N_per_m": positive(
+            seat_pad * n_eff, "N/m", "effective rail pad stiffness under each wheel, over a sleeper"),
+        "pad_damping_N_s_per_m": non_negative(
+            50e3 * n_eff, "N.s/m", "effective rail pad viscous damping under each wheel"),
+        "ballast_stiffness_N_per_m": positive(
+            seat_ballast * n_eff, "N/m", "effective ballast stiffness under each wheel, over a sleeper"),
+        "ballast_damping_N_s_per_m": non_negative(
+            60e3 * n_eff, "N.s/m", "effective ballast viscous damping under each wheel"),
+        "stiffness_variation": ParameterSpec(
+            0.0846, "", "relative drop alpha of the pad and ballast stiffness from over a sleeper to mid-span",
+            low=0.0, high=1.0, high_open=True),
         "sleeper_spacing_m": positive(0.6, "m", "distance between sleepers"),
-        "first_sleeper_x_m": real(0.0, "m", "position of a sleeper along the track (the others every sleeper_spacing_m)"),
+        "first_sleeper_x_m": real(
+            0.0, "m", "position of a sleeper along the track (the others every sleeper_spacing_m)"),
         "max_internal_step_s": positive(1e-4, "s", "largest internal integration step (trapezoidal rule)"),
     }
 

@@ -56,7 +56,8 @@ def rail_parameter_specs() -> dict[str, ParameterSpec]:
         "rail_EI_N_m2": positive(6.38e6, "N.m2", "bending stiffness EI of one rail"),
         "rail_mass_per_m_kg": positive(60.2, "kg/m", "mass of one rail per metre"),
         "rail_loss_factor": non_negative(0.02, "", "rail loss factor, as stiffness-proportional damping"),
-        "rail_loss_reference_frequency_Hz": positive(1000.0, "Hz", "frequency at which the rail damping matches the loss factor"),
+        "rail_loss_reference_frequency_Hz": positive(
+            1000.0, "Hz", "frequency at which the rail damping matches the loss factor"),
     }
 
 
@@ -66,7 +67,8 @@ def modal_numerics_parameter_specs() -> dict[str, ParameterSpec]:
         "cutoff_frequency_Hz": positive(3000.0, "Hz", "highest natural frequency of the modes kept"),
         "static_correction": flag(True, "add the residual flexibility of the truncated modes under the wheels"),
         "end_damping_length_m": non_negative(3.0, "m", "length of the graded damping sponge at each rail end"),
-        "end_damping_N_s_per_m2": non_negative(0.0, "N.s/m2", "peak viscous damping per metre of rail in the end sponges (0: off)"),
+        "end_damping_N_s_per_m2": non_negative(
+            0.0, "N.s/m2", "peak viscous damping per metre of rail in the end sponges (0: off)"),
     }
 
 

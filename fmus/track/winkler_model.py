@@ -44,7 +44,8 @@ def winkler_parameter_specs() -> dict[str, ParameterSpec]:
     k = winkler_k_for_stiffness(2.03e8, rail["rail_EI_N_m2"].default)
     return rail | {
         "foundation_stiffness_N_per_m2": positive(k, "N/m2", "Winkler foundation modulus under one rail"),
-        "foundation_damping_N_s_per_m2": non_negative(1e5, "N.s/m2", "viscous damping of the foundation per metre of rail"),
+        "foundation_damping_N_s_per_m2": non_negative(
+            1e5, "N.s/m2", "viscous damping of the foundation per metre of rail"),
         "track_start_x_m": real(-9.0, "m", "start of the modelled rail"),
         "track_length_m": positive(36.0, "m", "length of the modelled rail"),
         "element_length_m": positive(0.15, "m", "target finite-element length (the rail is split into equal elements)"),

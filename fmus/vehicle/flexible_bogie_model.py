@@ -79,11 +79,14 @@ def numeric_parameter_specs() -> dict[str, ParameterSpec]:
     choice inside the sheet's range."""
     return {
         "wheelbase_m": positive(1.80, "m", "distance between the two wheelset centres"),  # [paper] section 3
-        "static_wheel_load_N": positive(115e3, "N", "static vertical load of each wheel (half the axle load)"),  # [paper] 230 kN per axle
+        "static_wheel_load_N": positive(
+            115e3, "N", "static vertical load of each wheel (half the axle load)"),  # [paper] 230 kN per axle
         "speed_m_per_s": non_negative(60 / 3.6, "m/s", "constant running speed"),  # [paper] Fig. 7a, 60 km/h
         "leading_wheelset_x0_m": real(0.0, "m", "position of wheelset 1 (the leading one) along the track at t = 0"),
         "wheel_radius_m": positive(0.46, "m", "rolling radius of the wheels"),  # [sheet §4, §5] 920 mm new wheel
-        "contact_half_gauge_m": positive(0.75, "m", "lateral distance of each wheel's contact point from the track centre"),  # standard gauge, as rigid_bogie
+        # standard gauge, as rigid_bogie
+        "contact_half_gauge_m": positive(
+            0.75, "m", "lateral distance of each wheel's contact point from the track centre"),
         # axle: stepped shaft [sheet §4] 0.16-0.18 m body, ~2.2 m long; seat/journal sizes [estimate]
         "axle_length_m": positive(2.2, "m", "overall length of the axle, journal end to journal end"),
         "axle_body_diameter_m": positive(0.17, "m", "diameter of the axle body between the wheel seats"),
@@ -92,50 +95,83 @@ def numeric_parameter_specs() -> dict[str, ParameterSpec]:
         "axle_transition_diameter_m": positive(0.165, "m", "diameter of the axle between wheel seat and journal"),
         "axle_transition_length_m": positive(0.08, "m", "length of the axle between wheel seat and journal"),
         "journal_diameter_m": positive(0.13, "m", "diameter of the axle journals (in the axle boxes)"),
-        "journal_length_m": positive(0.20, "m", "length of each journal; the axle boxes sit at the journal centres"),  # at +-(L/2 - journal/2) = +-1.0 m
+        # at +-(L/2 - journal/2) = +-1.0 m
+        "journal_length_m": positive(0.20, "m", "length of each journal; the axle boxes sit at the journal centres"),
         "young_modulus_Pa": positive(2.1e11, "Pa", "Young's modulus of the wheelset steel"),  # [paper] E = 210 GPa
-        "poisson_ratio": ParameterSpec(0.3, "", "Poisson's ratio of the wheelset steel", low=0.0, high=0.5, high_open=True),  # [paper]
+        "poisson_ratio": ParameterSpec(
+            0.3, "", "Poisson's ratio of the wheelset steel", low=0.0, high=0.5, high_open=True),  # [paper]
         "density_kg_per_m3": positive(7850.0, "kg/m3", "density of the wheelset steel"),  # steel [lit]
-        "material_retardation_time_s": non_negative(3.2e-5, "s", "Kelvin-Voigt retardation time of the wheelset material damping"),  # [calc] tau = 2 zeta / omega: zeta 1 % at 100 Hz
+        # [calc] tau = 2 zeta / omega: zeta 1 % at 100 Hz
+        "material_retardation_time_s": non_negative(
+            3.2e-5, "s", "Kelvin-Voigt retardation time of the wheelset material damping"),
         # wheel [calc] geometry of a 920 mm freight wheel, total 360 kg [sheet §4]
         "rim_inner_radius_m": positive(0.39, "m", "inner radius of the wheel rim (rim from here to the wheel radius)"),
         "rim_width_m": positive(0.135, "m", "axial width of the wheel rim"),
         "web_thickness_m": positive(0.035, "m", "axial thickness of the wheel web between hub and rim"),
         "hub_outer_radius_m": positive(0.14, "m", "outer radius of the wheel hub (hub from the wheel seat to here)"),
         "hub_length_m": positive(0.19, "m", "axial length of the wheel hub"),
+        # [calc] tuned: first 1-ND wheelset mode 80-100 Hz [paper]
         "membrane_rotational_stiffness_N_m_per_rad": positive(
-            1.7e7, "N.m/rad", "rotational stiffness of the wheel web (membrane) about a wheel diameter"),  # [calc] tuned: first 1-ND wheelset mode 80-100 Hz [paper]
+            1.7e7, "N.m/rad", "rotational stiffness of the wheel web (membrane) about a wheel diameter"),
+        # [calc] tuned: 0-ND mode 230-350 Hz [paper]
         "membrane_axial_stiffness_N_per_m": positive(
-            9.0e8, "N/m", "axial stiffness of the wheel web (membrane) between hub and rim"),  # [calc] tuned: 0-ND mode 230-350 Hz [paper]
-        "axlebox_mass_kg": positive(60.0, "kg", "mass of each axle box, lumped at its journal centre"),  # [estimate] unsprung mass per wheel then ~0.65 t [sheet §4: 0.55-0.75 t]
+            9.0e8, "N/m", "axial stiffness of the wheel web (membrane) between hub and rim"),
+        # [estimate] unsprung mass per wheel then ~0.65 t [sheet §4: 0.55-0.75 t]
+        "axlebox_mass_kg": positive(60.0, "kg", "mass of each axle box, lumped at its journal centre"),
         # frame [sheet §4] 1.5-2.0 t, pitch 1.5-2.5e3 kg m^2; roll/yaw [estimate] as rigid_bogie
         "frame_mass_kg": positive(1800.0, "kg", "mass of the bogie frame"),
-        "frame_roll_inertia_kg_m2": positive(1600.0, "kg.m2", "roll moment of inertia of the bogie frame about its centre of gravity"),
-        "frame_pitch_inertia_kg_m2": positive(2000.0, "kg.m2", "pitch moment of inertia of the bogie frame about its centre of gravity"),
-        "frame_yaw_inertia_kg_m2": positive(3400.0, "kg.m2", "yaw moment of inertia of the bogie frame about its centre of gravity"),  # [calc] ~ roll + pitch (flat frame, perpendicular-axis theorem)
-        "frame_cg_height_above_axle_m": real(0.15, "m", "height of the frame's centre of gravity above the axle centre lines"),  # [estimate]
+        "frame_roll_inertia_kg_m2": positive(
+            1600.0, "kg.m2", "roll moment of inertia of the bogie frame about its centre of gravity"),
+        "frame_pitch_inertia_kg_m2": positive(
+            2000.0, "kg.m2", "pitch moment of inertia of the bogie frame about its centre of gravity"),
+        # [calc] ~ roll + pitch (flat frame, perpendicular-axis theorem)
+        "frame_yaw_inertia_kg_m2": positive(
+            3400.0, "kg.m2", "yaw moment of inertia of the bogie frame about its centre of gravity"),
+        "frame_cg_height_above_axle_m": real(
+            0.15, "m", "height of the frame's centre of gravity above the axle centre lines"),  # [estimate]
         # primary suspension per axle box
-        "primary_vertical_stiffness_N_per_m": positive(1.4e6, "N/m", "vertical stiffness of the primary suspension, per axle box"),  # [sheet §4] 1.2-1.6 MN/m laden
-        "primary_vertical_damping_N_s_per_m": non_negative(4e3, "N.s/m", "vertical viscous damping of the primary suspension, per axle box"),  # [MB1] 4e3 N s/m
-        "primary_longitudinal_stiffness_N_per_m": positive(3.1e7, "N/m", "longitudinal stiffness of the primary suspension, per axle box"),  # [estimate] order of MB1's longitudinal value (not in the sheet)
-        "primary_longitudinal_damping_N_s_per_m": non_negative(4e3, "N.s/m", "longitudinal viscous damping of the primary suspension, per axle box"),  # [estimate]
-        "primary_lateral_stiffness_N_per_m": positive(3.7e6, "N/m", "lateral stiffness of the primary suspension, per axle box"),  # [estimate] order of MB1's lateral value (not in the sheet)
-        "primary_lateral_damping_N_s_per_m": non_negative(4e3, "N.s/m", "lateral viscous damping of the primary suspension, per axle box"),  # [estimate]
+        # [sheet §4] 1.2-1.6 MN/m laden
+        "primary_vertical_stiffness_N_per_m": positive(
+            1.4e6, "N/m", "vertical stiffness of the primary suspension, per axle box"),
+        "primary_vertical_damping_N_s_per_m": non_negative(
+            4e3, "N.s/m", "vertical viscous damping of the primary suspension, per axle box"),  # [MB1] 4e3 N s/m
+        # [estimate] order of MB1's longitudinal value (not in the sheet)
+        "primary_longitudinal_stiffness_N_per_m": positive(
+            3.1e7, "N/m", "longitudinal stiffness of the primary suspension, per axle box"),
+        "primary_longitudinal_damping_N_s_per_m": non_negative(
+            4e3, "N.s/m", "longitudinal viscous damping of the primary suspension, per axle box"),  # [estimate]
+        # [estimate] order of MB1's lateral value (not in the sheet)
+        "primary_lateral_stiffness_N_per_m": positive(
+            3.7e6, "N/m", "lateral stiffness of the primary suspension, per axle box"),
+        "primary_lateral_damping_N_s_per_m": non_negative(
+            4e3, "N.s/m", "lateral viscous damping of the primary suspension, per axle box"),  # [estimate]
         # secondary suspension per side
-        "secondary_half_spacing_m": positive(1.0, "m", "lateral distance of each secondary suspension from the bogie centre"),  # as rigid_bogie
-        "secondary_height_above_frame_cg_m": real(0.2, "m", "height of the secondary suspension above the frame's centre of gravity"),  # [estimate]
-        "secondary_vertical_stiffness_N_per_m": positive(4.3e5, "N/m", "vertical stiffness of the secondary suspension, per side"),  # [MB1]
-        "secondary_vertical_damping_N_s_per_m": non_negative(2e4, "N.s/m", "vertical viscous damping of the secondary suspension, per side"),  # [MB1]
-        "secondary_lateral_stiffness_N_per_m": positive(1.6e5, "N/m", "lateral stiffness of the secondary suspension, per side"),  # [estimate] order of MB1 (not in the sheet)
-        "secondary_lateral_damping_N_s_per_m": non_negative(2e4, "N.s/m", "lateral viscous damping of the secondary suspension, per side"),  # [estimate]
-        "secondary_longitudinal_stiffness_N_per_m": positive(1.6e5, "N/m", "longitudinal stiffness of the secondary suspension, per side"),  # [estimate]
-        "secondary_longitudinal_damping_N_s_per_m": non_negative(2e4, "N.s/m", "longitudinal viscous damping of the secondary suspension, per side"),  # [estimate]
+        "secondary_half_spacing_m": positive(
+            1.0, "m", "lateral distance of each secondary suspension from the bogie centre"),  # as rigid_bogie
+        "secondary_height_above_frame_cg_m": real(
+            0.2, "m", "height of the secondary suspension above the frame's centre of gravity"),  # [estimate]
+        "secondary_vertical_stiffness_N_per_m": positive(
+            4.3e5, "N/m", "vertical stiffness of the secondary suspension, per side"),  # [MB1]
+        "secondary_vertical_damping_N_s_per_m": non_negative(
+            2e4, "N.s/m", "vertical viscous damping of the secondary suspension, per side"),  # [MB1]
+        # [estimate] order of MB1 (not in the sheet)
+        "secondary_lateral_stiffness_N_per_m": positive(
+            1.6e5, "N/m", "lateral stiffness of the secondary suspension, per side"),
+        "secondary_lateral_damping_N_s_per_m": non_negative(
+            2e4, "N.s/m", "lateral viscous damping of the secondary suspension, per side"),  # [estimate]
+        "secondary_longitudinal_stiffness_N_per_m": positive(
+            1.6e5, "N/m", "longitudinal stiffness of the secondary suspension, per side"),  # [estimate]
+        "secondary_longitudinal_damping_N_s_per_m": non_negative(
+            2e4, "N.s/m", "longitudinal viscous damping of the secondary suspension, per side"),  # [estimate]
         # numerics
-        "mode_cutoff_Hz": positive(2000.0, "Hz", "highest natural frequency of the modes kept in the reduced model"),  # static correction adds the rest statically
-        "axle_max_element_length_m": positive(0.05, "m", "largest finite-element length of the axle mesh"),  # converged to <0.01 % below 1 kHz
+        # static correction adds the rest statically
+        "mode_cutoff_Hz": positive(2000.0, "Hz", "highest natural frequency of the modes kept in the reduced model"),
+        "axle_max_element_length_m": positive(
+            0.05, "m", "largest finite-element length of the axle mesh"),  # converged to <0.01 % below 1 kHz
         "static_correction": flag(True, "add the residual flexibility of the discarded modes for the contact loads"),
         "rotary_inertia": flag(True, "Rayleigh axle beam (cross-section rotary inertia); false: pure Euler-Bernoulli"),
-        "shear_deformation": flag(False, "Timoshenko axle elements (shear deformation and rotary inertia); false as the paper"),
+        "shear_deformation": flag(
+            False, "Timoshenko axle elements (shear deformation and rotary inertia); false as the paper"),
         "rotating_damping": flag(True, "circulatory terms of the Kelvin-Voigt damping in the spinning wheelsets"),
     }
 

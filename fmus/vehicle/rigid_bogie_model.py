@@ -29,19 +29,36 @@ def rigid_bogie_parameter_specs() -> dict[str, ParameterSpec]:
     """The rigid freight bogie's parameters with their defaults; sources in the comments."""
     return {
         "wheelbase_m": positive(1.80, "m", "distance between the two wheelset centres"),  # source paper, section 3
-        "static_wheel_load_N": positive(115e3, "N", "static vertical load of each wheel (half the axle load)"),  # source paper: 230 kN per axle
+        "static_wheel_load_N": positive(
+            115e3, "N", "static vertical load of each wheel (half the axle load)"),  # source paper: 230 kN per axle
         "frame_mass_kg": positive(1800.0, "kg", "mass of the bogie frame"),  # reference sheet section 4: 1.5-2.0 t
-        "frame_pitch_inertia_kg_m2": positive(2000.0, "kg.m2", "pitch moment of inertia of the bogie frame"),  # reference sheet section 4: 1.5-2.5e3 kg m^2
-        "frame_roll_inertia_kg_m2": positive(1600.0, "kg.m2", "roll moment of inertia of the bogie frame"),  # estimate: frame mass at ~0.95 m radius of gyration
-        "wheelset_mass_kg": positive(1250.0, "kg", "mass of each wheelset (axle and two wheels)"),  # reference sheet section 4: 1.1-1.4 t
-        "wheelset_roll_inertia_kg_m2": positive(600.0, "kg.m2", "roll moment of inertia of each wheelset"),  # 2 x 360 kg wheels at 0.75 m + 530 kg axle of 2.2 m
-        "contact_half_gauge_m": positive(0.75, "m", "lateral distance of each wheel's contact point from the track centre"),  # standard gauge: contact points ~1.5 m apart
-        "primary_half_spacing_m": positive(1.0, "m", "lateral distance of the axle boxes (primary suspension) from the track centre"),  # axle boxes outside the wheels (Y25 family)
-        "primary_stiffness_N_per_m": positive(1.4e6, "N/m", "vertical stiffness of the primary suspension, per axle box"),  # reference sheet section 4: 1.2-1.6 MN/m laden
-        "primary_damping_N_s_per_m": non_negative(4e3, "N.s/m", "vertical viscous damping of the primary suspension, per axle box"),  # Manchester benchmark vehicle 1 (Iwnicki 1998)
-        "secondary_half_spacing_m": positive(1.0, "m", "lateral distance of each secondary suspension from the bogie centre"),
-        "secondary_stiffness_N_per_m": positive(4.3e5, "N/m", "vertical stiffness of the secondary suspension, per side"),  # Manchester benchmark vehicle 1
-        "secondary_damping_N_s_per_m": non_negative(2e4, "N.s/m", "vertical viscous damping of the secondary suspension, per side"),  # Manchester benchmark vehicle 1
+        # reference sheet section 4: 1.5-2.5e3 kg m^2
+        "frame_pitch_inertia_kg_m2": positive(2000.0, "kg.m2", "pitch moment of inertia of the bogie frame"),
+        # estimate: frame mass at ~0.95 m radius of gyration
+        "frame_roll_inertia_kg_m2": positive(1600.0, "kg.m2", "roll moment of inertia of the bogie frame"),
+        "wheelset_mass_kg": positive(
+            1250.0, "kg", "mass of each wheelset (axle and two wheels)"),  # reference sheet section 4: 1.1-1.4 t
+        # 2 x 360 kg wheels at 0.75 m + 530 kg axle of 2.2 m
+        "wheelset_roll_inertia_kg_m2": positive(600.0, "kg.m2", "roll moment of inertia of each wheelset"),
+        # standard gauge: contact points ~1.5 m apart
+        "contact_half_gauge_m": positive(
+            0.75, "m", "lateral distance of each wheel's contact point from the track centre"),
+        # axle boxes outside the wheels (Y25 family)
+        "primary_half_spacing_m": positive(
+            1.0, "m", "lateral distance of the axle boxes (primary suspension) from the track centre"),
+        # reference sheet section 4: 1.2-1.6 MN/m laden
+        "primary_stiffness_N_per_m": positive(
+            1.4e6, "N/m", "vertical stiffness of the primary suspension, per axle box"),
+        # Manchester benchmark vehicle 1 (Iwnicki 1998)
+        "primary_damping_N_s_per_m": non_negative(
+            4e3, "N.s/m", "vertical viscous damping of the primary suspension, per axle box"),
+        "secondary_half_spacing_m": positive(
+            1.0, "m", "lateral distance of each secondary suspension from the bogie centre"),
+        "secondary_stiffness_N_per_m": positive(
+            4.3e5, "N/m", "vertical stiffness of the secondary suspension, per side"),  # Manchester benchmark vehicle 1
+        # Manchester benchmark vehicle 1
+        "secondary_damping_N_s_per_m": non_negative(
+            2e4, "N.s/m", "vertical viscous damping of the secondary suspension, per side"),
         "speed_m_per_s": non_negative(60 / 3.6, "m/s", "constant running speed"),  # source paper, Fig. 7a
         "leading_wheelset_x0_m": real(0.0, "m", "position of wheelset 1 (the leading one) along the track at t = 0"),
     }

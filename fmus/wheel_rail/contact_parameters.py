@@ -21,7 +21,8 @@ def irregularity_parameter_specs(rail: str) -> dict[str, ParameterSpec]:
     prefix = f"irregularity.{rail}."
     return {
         prefix + "kind": choice("none", IRREGULARITY_KINDS, f"shape of the {rail} rail's irregularity"),
-        prefix + "file": ParameterSpec("", "", f"CSV profile of the {rail} rail (x_m and z_m or dz_m columns) for kind 'file'"),
+        prefix + "file": ParameterSpec(
+            "", "", f"CSV profile of the {rail} rail (x_m and z_m or dz_m columns) for kind 'file'"),
         prefix + "depth_m": non_negative(0.0, "m", f"depth of the cosine dip in the {rail} rail"),
         prefix + "length_m": positive(0.05, "m", f"length of the cosine dip or dipped joint in the {rail} rail"),
         prefix + "angle_rad": positive(0.01, "rad", f"dipped joint in the {rail} rail: sum of the two slopes"),
@@ -63,7 +64,8 @@ def contact_parameter_specs() -> dict[str, ParameterSpec]:
         "E_Pa": positive(210e9, "Pa", "Young's modulus of wheel and rail steel"),
         "nu": ParameterSpec(0.3, "", "Poisson's ratio of wheel and rail steel", low=0.0, high=0.5, high_open=True),
         "normal_model": choice("hertz", NORMAL_MODELS, "normal contact model"),
-        "contact_damping_N_s_per_m": non_negative(0.0, "N.s/m", "viscous damping of each contact, on the penetration rate"),
+        "contact_damping_N_s_per_m": non_negative(
+            0.0, "N.s/m", "viscous damping of each contact, on the penetration rate"),
         "creep_law": choice("fastsim", tuple(CREEP_LAWS), "tangential creep-force law ('none': no creep forces)"),
         "friction_coefficient": non_negative(0.3, "", "wheel-rail coefficient of friction"),
     }

@@ -53,8 +53,8 @@ def test_a_foreign_fmus_parameter_of_the_wrong_fmi_type_is_refused_before_the_ru
     scenario.fmus["track"].parameters["fail_at_step"] = 5.5
     with pytest.raises(ScenarioError) as info:
         run_scenario(scenario)
-    assert info.value.problems == [f"{scenario.file}: fmus.track.parameters.fail_at_step: expected an Integer "
-                                   "(a whole number, no decimal point), got 5.5"]
+    expected = "expected an Integer (a whole number, no decimal point), got 5.5"
+    assert info.value.problems == [f"{scenario.file}: fmus.track.parameters.fail_at_step: {expected}"]
 
 
 def test_nonconvergence_is_an_error_with_a_partial_log(short_scenario, tmp_path, built_fmus):

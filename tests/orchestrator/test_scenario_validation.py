@@ -88,14 +88,14 @@ def test_set_and_track_overrides():
 def test_cli_reports_user_errors_without_traceback(tmp_path):
     bad = write(tmp_path, "[simulation]\nstop_time = 0.1\nstep = 0\n")
     proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "validate", str(bad)],
-                          capture_output=True, text=True)
+                          capture_output=True, text=True, check=False)
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert "simulation.step must be positive" in proc.stderr and "no FMUs" in proc.stderr
 
 
 def test_validate_command_accepts_the_default_scenario(built_fmus):
-    proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "validate"], capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "validate"], capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stderr
     assert "valid: 3 FMUs, 36 connections, 3000 steps" in proc.stdout
 
@@ -135,14 +135,14 @@ def scenario_with(tmp_path, instance, fmu, lines):
     assert header in text
     for line in lines.splitlines():
         key = re.escape(line.split("=")[0].strip())
-        text, n = re.subn(rf"^{key}\s*=.*$", line, text, count=1, flags=re.M)
+        text, n = re.subn(rf"^{key}\s*=.*$", line, text, count=1, flags=re.MULTILINE)
         if not n:
             text = text.replace(header, header + line + "\n")
     return write(tmp_path, text)
 
 
 def cli(*args):
-    return subprocess.run([sys.executable, "-m", "orchestrator.cli", *map(str, args)], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "orchestrator.cli", *map(str, args)], capture_output=True, text=True, check=False)
 
 
 @pytest.mark.parametrize("case", sorted(BAD_PARAMETERS))
