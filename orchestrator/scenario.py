@@ -142,17 +142,17 @@ def load_scenario(path: str | Path | None = None, overrides: list[str] = (), tra
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError([f"{file}: not valid TOML: {exc}"]) from None
+    if track is not None:  # before the overrides: a --set of the track's parameters is for the new track
+        fmus = data.setdefault("fmus", {})
+        if "track" not in fmus:
+            raise ScenarioError([f"{file}: --track given but the scenario has no [fmus.track] instance to replace"])
+        fmus["track"] = {"fmu": track}  # a different track model: its own defaults, not the old parameters
     for assignment in overrides:
         apply_override(data, assignment)
     if stop_time is not None:
         data.setdefault("simulation", {})["stop_time"] = stop_time
     if out is not None:
         data.setdefault("log", {})["path"] = str(out)
-    if track is not None:
-        fmus = data.setdefault("fmus", {})
-        if "track" not in fmus:
-            raise ScenarioError([f"{file}: --track given but the scenario has no [fmus.track] instance to replace"])
-        fmus["track"] = {"fmu": track}  # a different track model: its own defaults, not the old parameters
     return parse_scenario(data, file, text)
 
 

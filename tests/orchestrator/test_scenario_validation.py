@@ -83,6 +83,9 @@ def test_set_and_track_overrides():
     assert s.fmus["wheel_rail"].parameters["irregularity.right.depth_m"] == 1e-5
     assert s.fmus["track"].parameters == {}
     assert s.n_steps == 100
+    # a --set of the track's parameters goes to the track --track names, not to the one it replaces
+    s = load_scenario(overrides=["fmus.track.parameters.n_bays=80"], track="discrete_beam")
+    assert s.fmus["track"].builtin == "discrete_beam" and s.fmus["track"].parameters == {"n_bays": 80}
 
 
 def test_cli_reports_user_errors_without_traceback(tmp_path):
