@@ -300,6 +300,34 @@ class RailcosimSlave(Fmi2Slave):
                 var.setter(values[k])
         return out
 
+    def _guarded(self, method: str, vrs, *values):
+        """pythonfmu's typed get/set, with a wrong-type reference logged instead of raised into pythonfmu
+        (which corrupts the heap): a get returns the type's zero for it, a set ignores it."""
+        try:
+            return getattr(super(), method)(vrs, *values)
+        except Exception as exc:
+            self.log(f"{method}({list(vrs)}): {type(exc).__name__}: {exc}", Fmi2Status.error)
+            zero = {"get_integer": 0, "get_boolean": False, "get_string": ""}.get(method)
+            return [zero] * len(vrs) if method.startswith("get") else None
+
+    def get_integer(self, vrs):
+        return self._guarded("get_integer", vrs)
+
+    def get_boolean(self, vrs):
+        return self._guarded("get_boolean", vrs)
+
+    def get_string(self, vrs):
+        return self._guarded("get_string", vrs)
+
+    def set_integer(self, vrs, values):
+        self._guarded("set_integer", vrs, values)
+
+    def set_boolean(self, vrs, values):
+        self._guarded("set_boolean", vrs, values)
+
+    def set_string(self, vrs, values):
+        self._guarded("set_string", vrs, values)
+
     def set_real(self, vrs, values):
         where = self._gather(vrs)
         if where is not None and where[0] == "u":

@@ -6,7 +6,9 @@ whole document from a built ``RailcosimSlave`` instance (fmus/fmu_runtime.py):
 
 * every variable with pythonfmu's value reference (registration order), its description and, for
   Reals, a declared type carrying quantity and SI unit (``<TypeDefinitions>``/``<UnitDefinitions>`` with
-  the base-unit exponents); inputs and outputs with their ``nominal`` where declared;
+  the base-unit exponents); inputs and outputs with their ``nominal`` where declared; parameters with
+  the ``min``/``max`` of their ParameterSpec (FMI bounds are closed: an open bound is written as its
+  closure, the spec check in the FMU refuses the end point itself);
 * outputs ``initial="calculated"`` (computed in initialization mode from parameters and inputs), listed
   in ``<Outputs>`` with their direct dependencies at communication points and in ``<InitialUnknowns>``
   with their dependencies in initialization mode (inputs and every parameter), ``dependenciesKind``
@@ -161,6 +163,11 @@ def model_description(slave, model_identifier: str, guid: str, experiment: Defau
             type_attrs["unit"] = units[var.name]
         if kind == "Real" and port is not None and port.nominal is not None:
             type_attrs["nominal"] = _number(port.nominal)
+        spec = specs.get(var.name)
+        if kind in ("Real", "Integer") and spec is not None:  # FMI bounds are closed: an open one is written
+            for attr, bound in (("min", spec.low), ("max", spec.high)):  # as its closure (still a true limit)
+                if bound is not None:
+                    type_attrs[attr] = _xml_value(var, bound)
         if causality != "output":
             type_attrs["start"] = _xml_value(var, var.getter() if port is None else port.start)
         SubElement(scalar, kind, type_attrs)

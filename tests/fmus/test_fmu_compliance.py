@@ -143,3 +143,24 @@ def test_fmu_state_serializes_and_restores_bit_identically(built_fmus):
     finally:
         fmu.terminate()
         fmu.freeInstance()
+
+
+def test_a_wrong_type_value_reference_is_an_error_message_not_a_crash(built_fmus):
+    """An importer that asks a Real through fmi2GetInteger (or sets it by fmi2SetBoolean, or names a value
+    reference that does not exist) gets an error logged, never a Python exception raised into pythonfmu
+    (which corrupts the heap); the instance goes on working."""
+    from orchestrator.slave import FmuSlave
+
+    slave = FmuSlave("wrong_type", built_fmus["hertz"])
+    try:
+        slave.select_ports([], ["wheel[1].Fz"])
+        slave.instantiate(0.0)
+        vr = slave.variables["wheel[1].Fz"].valueReference
+        slave._fmu.getInteger([vr])
+        slave._fmu.setBoolean([vr], [True])
+        slave._fmu.getReal([10_000])
+        assert slave.get_outputs()[0] == pytest.approx(115e3)
+        text = "\n".join(slave.messages)
+        assert "get_integer" in text and "set_boolean" in text and "10000" in text
+    finally:
+        slave.close()
