@@ -1,7 +1,8 @@
 """Build pipeline: package every railcosim FMU into fmus/build/<name>.fmu, byte-reproducibly.
 
-An FMU holds, besides pythonfmu's runtime (its Python files and prebuilt binary, renamed to the model
-identifier):
+An FMU holds, besides pythonfmu's runtime (its Python files and prebuilt binaries, renamed to the model
+identifier; on Linux, when a C compiler is present, the host loader of fmus/host_loader.py in front of
+pythonfmu's library, so that non-Python hosts can load it too):
 
 * its adapter script as the slave module and the railcosim sources it imports (found by following its
   imports within ``fmus`` and ``contact_model``), both under a private package name
@@ -15,7 +16,8 @@ identifier):
 
 The archive's entries are sorted, with fixed timestamps and permissions, so identical sources give
 identical bytes. An FMU is stale when the digest of its sources, of pythonfmu's version and of this
-build code differs from the one recorded at its last build.
+build code (with the loader's source) and of the build environment the loader records (compiler,
+python, libpython) differs from the one recorded at its last build.
 """
 from __future__ import annotations
 
@@ -35,12 +37,21 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from fmus.host_loader import (
+    REAL_LIBRARY_SUFFIX,
+    BuildEnvironment,
+    build_environment,
+    host_documentation,
+    linux_binaries,
+)
+
 REPO_ROOT = Path(__file__).resolve().parent.parent
 BUILD_DIR = Path(__file__).resolve().parent / "build"
 SHIPPED_PACKAGES = ("fmus", "contact_model")
 MANIFEST_NAME = "railcosim_manifest.json"
 DEFAULT_SCENARIO = REPO_ROOT / "orchestrator" / "scenarios" / "default.toml"
-BUILD_CODE = (Path(__file__), Path(__file__).with_name("model_description.py"))
+BUILD_CODE = tuple(Path(__file__).with_name(f) for f in ("build.py", "model_description.py", "host_loader.py",
+                                                          "host_loader.c"))
 GUID_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
 ZIP_DATE = (1980, 1, 1, 0, 0, 0)  # the earliest a zip entry can carry: no build time in the archive
 
@@ -147,10 +158,11 @@ def default_experiment():
 
 
 def source_digest(spec: FmuSpec) -> str:
-    """sha256 over the adapter, its shipped sources, the build code, the default experiment and pythonfmu's version."""
+    """sha256 over the adapter, its shipped sources, the build code, the default experiment, pythonfmu's version
+    and the build environment."""
     import pythonfmu
 
-    h = hashlib.sha256(f"pythonfmu {pythonfmu.__version__}\n{default_experiment()}\n".encode())
+    h = hashlib.sha256(f"pythonfmu {pythonfmu.__version__}\n{default_experiment()}\n{build_environment()}\n".encode())
     for f in [spec.script, *shipped_sources(spec.script), *BUILD_CODE]:
         h.update(str(f.relative_to(REPO_ROOT)).encode() + b"\0" + f.read_bytes())
     return h.hexdigest()
@@ -248,27 +260,19 @@ def _describe(resources: Path, slave_module: str, guid: str) -> tuple[str, bytes
     """(model identifier, modelDescription.xml) of the staged FMU, from a fresh interpreter (pythonfmu's
     imports and the staged modules stay out of this one)."""
     proc = subprocess.run([sys.executable, "-c", _DESCRIBE, str(resources), slave_module, guid],
-                          capture_output=True, text=True, cwd=resources)
+                          check=False, capture_output=True, text=True, cwd=resources)
     if proc.returncode != 0:
         raise RuntimeError(f"describing FMU module {slave_module} failed:\n{proc.stderr.strip()}")
     out = json.loads(proc.stdout)
     return out["model_identifier"], out["xml"].encode()
 
 
-def _documentation(spec: FmuSpec, model_identifier: str) -> bytes:
-    import platform
-
-    packages = ", ".join(third_party_imports(spec.script))
+def _documentation(spec: FmuSpec, model_identifier: str, env: BuildEnvironment, loader: bool) -> bytes:
     text = f"""<!DOCTYPE html>
 <html><head><meta charset="utf-8"><title>{html.escape(spec.name)}</title></head><body>
 <h1>railcosim FMU {html.escape(spec.name)} ({html.escape(model_identifier)})</h1>
 <p>{html.escape(spec.summary)}.</p>
-<h2>What a host needs</h2>
-<p>An FMI 2.0 co-simulation FMU made with pythonfmu 0.7.0: its binary runs the model in a Python
-interpreter. In a Python host (fmpy, railcosim) that is the host's own interpreter, which must be
-CPython {platform.python_version_tuple()[0]}.{platform.python_version_tuple()[1]} with these packages
-importable: {html.escape(packages)}. The FMU ships its own copy of the railcosim sources under a private
-package name, so it needs no railcosim installation and does not interfere with one.</p>
+{host_documentation(model_identifier, env, loader, third_party_imports(spec.script))}
 <h2>Initialisation</h2>
 <p>Outputs are <code>initial="calculated"</code>: in initialization mode set the parameters, then get
 and set the connected variables in the order of the <code>InitialUnknowns</code> dependencies (one pass
@@ -281,15 +285,20 @@ interpolated), as the vendor annotation in modelDescription.xml says.</p>
     return text.encode()
 
 
-def _binaries(model_identifier: str) -> dict[str, bytes]:
-    """pythonfmu's prebuilt libraries, named after the model identifier, per platform folder."""
+def _binaries(model_identifier: str, env: BuildEnvironment) -> dict[str, bytes]:
+    """pythonfmu's prebuilt libraries, named after the model identifier, per platform folder; linux64 with the
+    host loader in front when ``env`` can build it."""
     import pythonfmu
 
     source = Path(pythonfmu.__file__).parent / "resources" / "binaries"
     out = {}
     for f in sorted(source.rglob("*")):
         if f.suffix in (".so", ".dll", ".dylib"):
-            out[f"binaries/{f.parent.relative_to(source).as_posix()}/{model_identifier}{f.suffix}"] = f.read_bytes()
+            platform = f.parent.relative_to(source).as_posix()
+            if platform == "linux64":
+                out |= linux_binaries(model_identifier, f.read_bytes(), env)
+            else:
+                out[f"binaries/{platform}/{model_identifier}{f.suffix}"] = f.read_bytes()
     return out
 
 
@@ -316,8 +325,10 @@ def build_fmu(spec: FmuSpec) -> Path:
         entries = {f"resources/{f.relative_to(resources).as_posix()}": f.read_bytes()
                    for f in sorted(resources.rglob("*")) if f.is_file() and "__pycache__" not in f.parts}
         model_identifier, draft = _describe(resources, slave_module, GUID_PLACEHOLDER)
-        entries |= _binaries(model_identifier)
-        entries["documentation/index.html"] = _documentation(spec, model_identifier)
+        env = build_environment()
+        entries |= _binaries(model_identifier, env)
+        loader = f"binaries/linux64/{model_identifier}{REAL_LIBRARY_SUFFIX}" in entries
+        entries["documentation/index.html"] = _documentation(spec, model_identifier, env, loader)
         content = hashlib.sha256()
         for name in sorted(entries):
             content.update(name.encode() + b"\0" + hashlib.sha256(entries[name]).digest())

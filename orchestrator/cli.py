@@ -85,13 +85,15 @@ def cmd_validate(args) -> int:
 
 def cmd_build(args) -> int:
     from fmus.build import FMU_SPECS, ensure_built
+    from fmus.host_loader import build_environment, describe_binary
 
     names = args.names or list(FMU_SPECS)
     unknown = [n for n in names if n not in FMU_SPECS]
     if unknown:
         raise ScenarioError([f"unknown FMU {n!r}; built-in FMUs: {', '.join(FMU_SPECS)}" for n in unknown])
+    env = build_environment()
     for name, (path, rebuilt) in ensure_built(names, force=args.force).items():
-        print(f"{name}: {path} ({'built' if rebuilt else 'up to date'})")
+        print(f"{name}: {path} ({'built' if rebuilt else 'up to date'}; linux64: {describe_binary(path, env)})")
     return 0
 
 
