@@ -129,40 +129,41 @@ def host_documentation(model_identifier: str, env: BuildEnvironment, loader: boo
     """The "What a host needs" section of the FMU's documentation/index.html (HTML)."""
     e = html.escape
     version = f"{sys.version_info.major}.{sys.version_info.minor}"
-    needs = f"CPython {version} with these packages importable: {e(', '.join(packages))}"
     common = f"""<h2>What a host needs</h2>
-<p>An FMI 2.0 co-simulation FMU made with pythonfmu 0.7.0: its binary runs the model in a Python
-interpreter, {needs}. The FMU ships its own copy of the railcosim sources under a private package
-name, so it needs no railcosim installation and does not interfere with one. The resource location
-passed to <code>fmi2Instantiate</code> must be a <code>file://</code> URI (e.g.
-<code>file:///path/to/unzipped/resources</code>). pythonfmu reports Python errors through the logger
-only when <code>loggingOn</code> is true.</p>
+<p>An FMI 2.0 co-simulation FMU made with pythonfmu 0.7.0: its binary runs the model in a CPython
+{version} interpreter that can import {e(', '.join(packages))}. The FMU ships its own copy of the
+railcosim sources under a private package name, so it needs no railcosim installation and does not
+interfere with one. The resource location passed to <code>fmi2Instantiate</code> must be a
+<code>file://</code> URI (<code>file:///path/to/unzipped/resources</code>); pythonfmu reports Python
+errors through the logger only when <code>loggingOn</code> is true.</p>
 <p><b>Python hosts</b> (fmpy, railcosim): the model runs in the host's own interpreter, which must be
-{needs}.</p>
+such a one.</p>
 """
     if not loader:
         reason = env.missing or "the host loader did not compile"
         return common + f"""<p><b>Other hosts</b>: this FMU was built without railcosim's host loader
-({e(reason)}), so binaries/linux64/{e(model_identifier)}.so is pythonfmu's library alone, which
-needs a Python interpreter already running in the host process. Rebuild it where a C compiler and a
-shared libpython are present (<code>railcosim build --force</code>) to run it in any FMI host.
+({e(reason)}), so binaries/linux64/{e(model_identifier)}.so is pythonfmu's library alone, which needs
+a Python interpreter already running in the host process. Rebuild it where a C compiler and a shared
+libpython are present (<code>railcosim build --force</code>) to run it in any FMI host.
 binaries/win64 is pythonfmu's library alone in any case.</p>
 """
     soname = Path(env.libpython).name
-    return common + f"""<p><b>Other hosts</b> (a C program, another tool's simulator; Linux x86_64):
-binaries/linux64/{e(model_identifier)}.so is railcosim's host loader; pythonfmu's library is beside it
-as {e(model_identifier)}{REAL_LIBRARY_SUFFIX}. The host needs nothing else: no LD_PRELOAD, no
-PYTHONPATH. At the first <code>fmi2Instantiate</code> in a process without a running Python, the
-loader loads libpython <code>{e(env.libpython)}</code> and starts it as the python of the environment
-this FMU was built from, <code>{e(env.python)}</code>, whose site-packages hold the packages above. To
-use another environment, set the environment variable <code>{PYTHON_VARIABLE}</code> to its python
-executable (CPython {version}, with the packages above); its libpython is then
-<code>&lt;home&gt;/../lib/{e(soname)}</code>, where &lt;home&gt; is the <code>home</code> of the
-environment's pyvenv.cfg (or the folder of the resolved executable), else {e(soname)} as the dynamic
-linker finds it (LD_LIBRARY_PATH, the system library folders). The interpreter is isolated (PYTHON*
-variables and the user site are ignored), installs no signal handler, may be called from any host
-thread, and is never finalised: it ends with the process. If the loader cannot start Python or load
-pythonfmu's library, <code>fmi2Instantiate</code> logs why (status fmi2Fatal, category
-<code>railcosim-loader</code>) and returns NULL. In a Python host the loader only forwards the calls,
-and {PYTHON_VARIABLE} has no effect. binaries/win64 is pythonfmu's library alone: Python hosts only.</p>
+    return common + f"""<p><b>Other hosts</b> (a C program, another tool's simulator) on Linux x86_64:
+binaries/linux64/{e(model_identifier)}.so is railcosim's host loader, and pythonfmu's library is
+beside it as {e(model_identifier)}{REAL_LIBRARY_SUFFIX}. The host needs nothing else: no LD_PRELOAD,
+no PYTHONPATH. At the first <code>fmi2Instantiate</code> in a process without a running Python, the
+loader loads <code>{e(env.libpython)}</code> and starts it as the python of the environment this FMU
+was built from, <code>{e(env.python)}</code>, whose site-packages hold the packages above.</p>
+<p>To use another environment (the build one moved or gone, another machine), set the environment
+variable <code>{PYTHON_VARIABLE}</code> to its python executable: CPython {version}, with the packages
+above. Its libpython is then <code>&lt;home&gt;/../lib/{e(soname)}</code>, where &lt;home&gt; is the
+<code>home</code> of the environment's pyvenv.cfg (or, outside a venv, the folder of the resolved
+executable); if that file does not exist, {e(soname)} as the dynamic linker finds it
+(LD_LIBRARY_PATH, the system library folders).</p>
+<p>The interpreter is isolated (PYTHON* variables and the user site are ignored), installs no signal
+handler, takes the GIL in every call (so any host thread may make them), and is never finalised: it
+ends with the process. If the loader cannot start Python or load pythonfmu's library,
+<code>fmi2Instantiate</code> logs why (status fmi2Fatal, category <code>railcosim-loader</code>) and
+returns NULL. In a Python host the loader only forwards the calls and {PYTHON_VARIABLE} has no
+effect. binaries/win64 is pythonfmu's library alone: Python hosts only.</p>
 """

@@ -34,7 +34,7 @@ def c_host(tmp_path_factory):
         pytest.fail("gcc is needed to compile the C host (.ci/run installs it)")
     exe = tmp_path_factory.mktemp("c_host") / "c_host"
     include = Path(fmpy.__file__).parent / "c-code"
-    subprocess.run(["gcc", "-O2", "-Wall", "-Werror", f"-I{include}", str(SOURCE), "-o", str(exe), "-ldl", "-lm"],
+    subprocess.run(["gcc", "-O2", "-Wall", "-Werror", f"-I{include}", str(SOURCE), "-o", str(exe), "-ldl", "-lm", "-pthread"],
                    check=True)
     return exe
 

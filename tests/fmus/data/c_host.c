@@ -5,12 +5,14 @@
    dlopens UNZIP_DIR/binaries/linux64/MODEL_IDENTIFIER.so (RTLD_NOW: every symbol must resolve at
    load), instantiates it with the resources URI (debug logging on, so errors reach stderr), runs
    setupExperiment(0), enters initialization mode, sets the Real inputs given as VR=VALUE (held for
-   the whole run), exits initialization mode, does N_STEPS doSteps of STEP_SIZE, terminates, frees
-   and dlcloses it. It prints one line per communication point: the time and the Real value of
+   the whole run), exits initialization mode, does N_STEPS doSteps of STEP_SIZE on a second thread
+   (FMI lets a host call an instance from any thread, one call at a time), terminates, frees and
+   dlcloses it. It prints one line per communication point: the time and the Real value of
    every output VR (%.17g, space separated). Exit 0 only if every call returned fmi2OK and every
    value is finite; 1 otherwise, with the reason on stderr. */
 #include <dlfcn.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -60,6 +62,32 @@ static int print_outputs(fmi2GetRealTYPE *get_real, fmi2Component c, double t, c
     }
     putchar('\n');
     return 0;
+}
+
+struct stepping {
+    fmi2DoStepTYPE *do_step;
+    fmi2GetRealTYPE *get_real;
+    fmi2Component c;
+    int n_steps;
+    double h;
+    const fmi2ValueReference *vr;
+    size_t n;
+    fmi2Real *values;
+    int failed;
+};
+
+static void *step_all(void *arg) {
+    struct stepping *s = arg;
+    for (int k = 0; k < s->n_steps && !s->failed; k++) {
+        fmi2Status status = s->do_step(s->c, k * s->h, s->h, fmi2True);
+        if (status != fmi2OK) {
+            fprintf(stderr, "c_host: fmi2DoStep at step %d returned %d\n", k, status);
+            s->failed = 1;
+        } else {
+            s->failed = print_outputs(s->get_real, s->c, (k + 1) * s->h, s->vr, s->n, s->values);
+        }
+    }
+    return NULL;
 }
 
 int main(int argc, char **argv) {
@@ -118,10 +146,13 @@ int main(int argc, char **argv) {
     if (n_in > 0) CHECK(set_real(c, vr_in, n_in, inputs));
     CHECK(exit_init(c));
     if (print_outputs(get_real, c, 0.0, vr, n, values)) return 1;
-    for (int k = 0; k < n_steps; k++) {
-        CHECK(do_step(c, k * h, h, fmi2True));
-        if (print_outputs(get_real, c, (k + 1) * h, vr, n, values)) return 1;
+    struct stepping stepping = {do_step, get_real, c, n_steps, h, vr, n, values, 0};
+    pthread_t stepper;
+    if (pthread_create(&stepper, NULL, step_all, &stepping) != 0 || pthread_join(stepper, NULL) != 0) {
+        fprintf(stderr, "c_host: cannot run the stepping thread\n");
+        return 1;
     }
+    if (stepping.failed) return 1;
     CHECK(terminate(c));
     free_instance(c);
     if (dlclose(lib) != 0) {
