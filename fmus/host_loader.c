@@ -11,8 +11,9 @@
       runs the model, as without the loader;
    2. otherwise loads libpython with RTLD_GLOBAL and initialises it with an isolated PyConfig whose
       executable is the python of the environment the FMU was built from (RAILCOSIM_PYTHON, compiled
-      in), or the one named by the environment variable RAILCOSIM_FMU_PYTHON, so that this
-      environment's site-packages are found. Isolated: PYTHON* environment variables and the user site
+      in, with its libpython RAILCOSIM_LIBPYTHON), or the one named by the environment variable
+      RAILCOSIM_FMU_PYTHON (with the libpython that python reports: the loader runs it once to ask),
+      so that this environment's site-packages are found. Isolated: PYTHON* environment variables and the user site
       are ignored, and no signal handler is installed (the host owns its signals). It then releases
       the GIL, so that pythonfmu's PyGILState_Ensure works from any host thread, and never finalises
       Python (the process ends with it);
@@ -38,13 +39,18 @@
 #include <Python.h>
 
 #include <dlfcn.h>
+#include <errno.h>
 #include <limits.h>
 #include <pthread.h>
+#include <spawn.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/wait.h>
 #include <unistd.h>
+
+extern char **environ;
 
 #include "fmi2Functions.h"
 
@@ -72,7 +78,7 @@ static struct {
 
 static pthread_mutex_t load_lock = PTHREAD_MUTEX_INITIALIZER;
 static void (*release_pythonfmu)(void); /* pythonfmu's finalizePythonInterpreter, if it has one */
-static int loaded;           /* 1: `real` is complete */
+static int loaded; /* 1: `real` is complete (set once, before any instance exists, so read without the lock) */
 static char failure[3 * PATH_MAX]; /* why loading failed ("" if it has not); loading is tried once */
 
 static int fail(const char *format, ...) {
@@ -83,50 +89,35 @@ static int fail(const char *format, ...) {
     return -1;
 }
 
-static int is_file(const char *path) { return access(path, F_OK) == 0; }
-
-/* The value of "home = ..." in the pyvenv.cfg of the environment whose python is `exe`, or 0. */
-static int venv_home(const char *exe, char *home, size_t size) {
-    char dir[PATH_MAX], cfg[PATH_MAX + 32], line[PATH_MAX + 32];
-    snprintf(dir, sizeof dir, "%s", exe);
-    char *slash = strrchr(dir, '/');
-    if (slash == NULL) return 0;
-    *slash = '\0';
-    for (int up = 0; up < 2; up++) { /* bin/pyvenv.cfg (rare) or the venv root's */
-        snprintf(cfg, sizeof cfg, up ? "%s/../pyvenv.cfg" : "%s/pyvenv.cfg", dir);
-        FILE *f = fopen(cfg, "r");
-        if (f == NULL) continue;
-        while (fgets(line, sizeof line, f)) {
-            char *key = line + strspn(line, " \t");
-            if (strncmp(key, "home", 4) != 0) continue;
-            char *eq = key + 4 + strspn(key + 4, " \t");
-            if (*eq != '=') continue;
-            char *value = eq + 1 + strspn(eq + 1, " \t");
-            value[strcspn(value, "\r\n")] = '\0';
-            for (size_t n = strlen(value); n > 0 && (value[n - 1] == ' ' || value[n - 1] == '\t'); n--)
-                value[n - 1] = '\0';
-            snprintf(home, size, "%s", value);
-            fclose(f);
-            return 1;
-        }
-        fclose(f);
-    }
+/* The libpython of the python `exe`, as that python reports it (sysconfig's LIBDIR/INSTSONAME). */
+static int libpython_of(const char *exe, char *out, size_t size) {
+    static const char script[] = "import os, sysconfig as s; v = s.get_config_var; "
+                                 "print(os.path.join(v('LIBDIR'), v('INSTSONAME')) if v('Py_ENABLE_SHARED') else '')";
+    char *argv[] = {(char *)exe, "-I", "-c", (char *)script, NULL};
+    int fds[2];
+    if (pipe(fds) != 0) return fail("cannot ask %s for its libpython: %s", exe, strerror(errno));
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_adddup2(&actions, fds[1], STDOUT_FILENO);
+    posix_spawn_file_actions_addclose(&actions, fds[0]);
+    pid_t pid;
+    int err = posix_spawn(&pid, exe, &actions, NULL, argv, environ);
+    posix_spawn_file_actions_destroy(&actions);
+    close(fds[1]);
+    size_t len = 0;
+    ssize_t got;
+    while (err == 0 && (got = read(fds[0], out + len, size - 1 - len)) > 0 && len + (size_t)got < size - 1) len += got;
+    close(fds[0]);
+    if (err != 0) return fail(PYTHON_VARIABLE "=%s: cannot run it: %s", exe, strerror(err));
+    int status = 0;
+    int waited = waitpid(pid, &status, 0) == pid; /* not if the host ignores SIGCHLD: then trust the output */
+    out[len] = '\0';
+    out[strcspn(out, "\n")] = '\0';
+    if ((waited && !(WIFEXITED(status) && WEXITSTATUS(status) == 0)) || (!waited && len == 0))
+        return fail(PYTHON_VARIABLE "=%s: it did not say where its libpython is (is it a CPython?)", exe);
+    if (out[0] == '\0')
+        return fail(PYTHON_VARIABLE "=%s has no shared libpython (a Python built without --enable-shared)", exe);
     return 0;
-}
-
-/* libpython for the python `exe`: <base>/../lib/<soname>, where <base> is the venv's home or the
-   directory of the resolved executable; else the soname alone (the dynamic linker's search path). */
-static void libpython_for(const char *exe, char *out, size_t size) {
-    const char *soname = strrchr(RAILCOSIM_LIBPYTHON, '/') ? strrchr(RAILCOSIM_LIBPYTHON, '/') + 1 : RAILCOSIM_LIBPYTHON;
-    char base[PATH_MAX], resolved[PATH_MAX];
-    if (!venv_home(exe, base, sizeof base)) {
-        if (realpath(exe, resolved) == NULL) snprintf(resolved, sizeof resolved, "%s", exe);
-        char *slash = strrchr(resolved, '/');
-        if (slash != NULL) *slash = '\0';
-        snprintf(base, sizeof base, "%s", resolved);
-    }
-    int n = snprintf(out, size, "%s/../lib/%s", base, soname);
-    if (n < 0 || (size_t)n >= size || !is_file(out)) snprintf(out, size, "%s", soname);
 }
 
 #define PY_API(X)                                                                                      \
@@ -147,13 +138,14 @@ static int start_python(void) {
                           : fail("%s, the python of the environment this FMU was built from, is gone: set "
                                  PYTHON_VARIABLE " to the python of an environment with the packages it needs", exe);
     char libpython[PATH_MAX];
-    if (overridden)
-        libpython_for(exe, libpython, sizeof libpython);
-    else
+    if (!overridden)
         snprintf(libpython, sizeof libpython, "%s", RAILCOSIM_LIBPYTHON);
+    else if (libpython_of(exe, libpython, sizeof libpython) != 0)
+        return -1;
 
-    void *py = RTLD_DEFAULT; /* the host's libpython if it has one (not initialised), else ours */
-    if (running == NULL && (py = dlopen(libpython, RTLD_NOW | RTLD_GLOBAL)) == NULL)
+    /* the host's libpython if it has one (not initialised), else ours: local until its version is checked */
+    void *py = RTLD_DEFAULT;
+    if (running == NULL && (py = dlopen(libpython, RTLD_NOW | RTLD_LOCAL)) == NULL)
         return fail("cannot load libpython for %s: %s", exe, dlerror());
     struct {
 #define MEMBER(name) __typeof__(&name) name;
@@ -164,11 +156,17 @@ static int start_python(void) {
     if ((api.name = (__typeof__(&name))dlsym(py, #name)) == NULL) return fail("%s has no %s", libpython, #name);
     PY_API(FIND)
 #undef FIND
-    if (api.Py_IsInitialized()) return 0;
     const char *version = api.Py_GetVersion();
-    if (strncmp(version, PY_MINOR_PREFIX, strlen(PY_MINOR_PREFIX)) != 0)
-        return fail("%s is Python %.20s; this FMU was built for Python " STR(PY_MAJOR_VERSION) "." STR(PY_MINOR_VERSION),
-                    running ? "the host's libpython" : libpython, version);
+    if (strncmp(version, PY_MINOR_PREFIX, strlen(PY_MINOR_PREFIX)) != 0) {
+        fail("%s is Python %.*s; this FMU was built for Python " STR(PY_MAJOR_VERSION) "." STR(PY_MINOR_VERSION),
+             running ? "the host's libpython" : libpython, (int)strcspn(version, " "), version);
+        if (py != RTLD_DEFAULT) dlclose(py); /* after formatting: `version` lives in it */
+        return -1;
+    }
+    /* pythonfmu's library finds the C API in the global scope */
+    if (py != RTLD_DEFAULT && dlopen(libpython, RTLD_NOW | RTLD_NOLOAD | RTLD_GLOBAL) == NULL)
+        return fail("cannot make %s global: %s", libpython, dlerror());
+    if (api.Py_IsInitialized()) return 0;
 
     PyConfig config;
     api.PyConfig_InitIsolatedConfig(&config); /* also: install_signal_handlers = 0 */

@@ -147,7 +147,6 @@ a Python interpreter already running in the host process. Rebuild it where a C c
 libpython are present (<code>railcosim build --force</code>) to run it in any FMI host.
 binaries/win64 is pythonfmu's library alone in any case.</p>
 """
-    soname = Path(env.libpython).name
     return common + f"""<p><b>Other hosts</b> (a C program, another tool's simulator) on Linux x86_64:
 binaries/linux64/{e(model_identifier)}.so is railcosim's host loader, and pythonfmu's library is
 beside it as {e(model_identifier)}{REAL_LIBRARY_SUFFIX}. The host needs nothing else: no LD_PRELOAD,
@@ -155,11 +154,9 @@ no PYTHONPATH. At the first <code>fmi2Instantiate</code> in a process without a 
 loader loads <code>{e(env.libpython)}</code> and starts it as the python of the environment this FMU
 was built from, <code>{e(env.python)}</code>, whose site-packages hold the packages above.</p>
 <p>To use another environment (the build one moved or gone, another machine), set the environment
-variable <code>{PYTHON_VARIABLE}</code> to its python executable: CPython {version}, with the packages
-above. Its libpython is then <code>&lt;home&gt;/../lib/{e(soname)}</code>, where &lt;home&gt; is the
-<code>home</code> of the environment's pyvenv.cfg (or, outside a venv, the folder of the resolved
-executable); if that file does not exist, {e(soname)} as the dynamic linker finds it
-(LD_LIBRARY_PATH, the system library folders).</p>
+variable <code>{PYTHON_VARIABLE}</code> to its python executable: CPython {version} with a shared
+libpython and the packages above. The loader runs that python once to ask where its libpython is
+(sysconfig's LIBDIR and INSTSONAME) and refuses one of another version.</p>
 <p>The interpreter is isolated (PYTHON* variables and the user site are ignored), installs no signal
 handler, takes the GIL in every call (so any host thread may make them), and is never finalised: it
 ends with the process. If the loader cannot start Python or load pythonfmu's library,

@@ -4,6 +4,7 @@ built FMU in a fresh process with a clean environment (no LD_PRELOAD, PYTHONPATH
 and must equal those of the same run in the Python host (fmpy, in this process).
 """
 import dataclasses
+import re
 import shutil
 import subprocess
 import sys
@@ -162,7 +163,7 @@ def test_runs_in_a_c_host_with_a_clean_environment(c_host, built_fmus, tmp_path,
 
 def test_environment_variable_chooses_the_interpreter(c_host, built_fmus, tmp_path):
     fmu, unzip = built_fmus["hertz"], tmp_path / "hertz"
-    # another name for the build environment's python: found through its pyvenv.cfg, runs
+    # another name for the build environment's python (the loader asks it for its libpython): runs
     venv_python = Path(sys.prefix, "bin", "python")
     ok = run_in_c_host(c_host, fmu, unzip, env=CLEAN_ENV | {"RAILCOSIM_FMU_PYTHON": str(venv_python)})
     assert ok.returncode == 0, ok.stderr
@@ -175,6 +176,19 @@ def test_environment_variable_chooses_the_interpreter(c_host, built_fmus, tmp_pa
     assert missing.returncode == 1
     assert "railcosim-loader" in missing.stderr and "RAILCOSIM_FMU_PYTHON=/no/such/python: no such executable" \
         in missing.stderr
+
+
+def test_python_of_another_version_is_refused(c_host, built_fmus, tmp_path):
+    this = f"python{sys.version_info.major}.{sys.version_info.minor}"
+    installed = [*Path("/usr/bin").glob("python3.*"), *Path("/usr/local/bin").glob("python3.*"),
+                 *Path.home().glob(".pyenv/versions/3.*/bin/python3.*")]  # real interpreters, not pyenv's shims
+    others = [str(p) for p in installed if re.fullmatch(r"python3\.\d+", p.name) and p.name != this]
+    if not others:
+        pytest.skip("no CPython of another minor version on this machine")
+    run = run_in_c_host(c_host, built_fmus["hertz"], tmp_path / "hertz",
+                        env=CLEAN_ENV | {"RAILCOSIM_FMU_PYTHON": others[0]})
+    assert run.returncode == 1
+    assert f"; this FMU was built for Python {sys.version_info.major}.{sys.version_info.minor}" in run.stderr
 
 
 def test_fmu_whose_build_environment_is_gone_names_the_remedy(c_host, built_fmus, tmp_path):
