@@ -95,6 +95,7 @@ int main(int argc, char **argv) {
         fprintf(stderr, "usage: %s UNZIP_DIR MODEL_IDENTIFIER GUID N_STEPS STEP_SIZE [VR=VALUE...] VR...\n", argv[0]);
         return 1;
     }
+    setvbuf(stdout, NULL, _IOLBF, 0); /* a crash then shows how far the run got */
     const char *dir = argv[1], *id = argv[2], *guid = argv[3];
     int n_steps = atoi(argv[4]);
     double h = atof(argv[5]);
@@ -148,7 +149,9 @@ int main(int argc, char **argv) {
     if (print_outputs(get_real, c, 0.0, vr, n, values)) return 1;
     struct stepping stepping = {do_step, get_real, c, n_steps, h, vr, n, values, 0};
     pthread_t stepper;
-    if (pthread_create(&stepper, NULL, step_all, &stepping) != 0 || pthread_join(stepper, NULL) != 0) {
+    pthread_attr_t attr; /* the stack of a main thread (8 MiB), whatever the default for threads is */
+    if (pthread_attr_init(&attr) != 0 || pthread_attr_setstacksize(&attr, 8u << 20) != 0 ||
+        pthread_create(&stepper, &attr, step_all, &stepping) != 0 || pthread_join(stepper, NULL) != 0) {
         fprintf(stderr, "c_host: cannot run the stepping thread\n");
         return 1;
     }
