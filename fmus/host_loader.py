@@ -30,6 +30,7 @@ LOADER_SOURCE = Path(__file__).with_name("host_loader.c")
 PYTHON_VARIABLE = "RAILCOSIM_FMU_PYTHON"
 REAL_LIBRARY_SUFFIX = "_pythonfmu.so"  # pythonfmu's library beside the loader: <id>_pythonfmu.so
 COMPILE_FLAGS = ("-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-s", "-Wall")
+_NOT_IN_C_STRING = ('"', "\\", "\n", "\r")  # a recorded path is a plain C string literal
 
 
 @dataclass(frozen=True)
@@ -53,6 +54,8 @@ def build_environment() -> BuildEnvironment:
     libpython = Path(libdir, soname) if sysconfig.get_config_var("Py_ENABLE_SHARED") and libdir and soname else None
     python_include = Path(sysconfig.get_paths()["include"])
     fmi_include = Path(fmpy.__file__).parent / "c-code"
+    python = environment_python()
+    unrecordable = [p for p in (python, str(libpython)) if any(c in p for c in _NOT_IN_C_STRING)]
     if not sys.platform.startswith("linux"):
         missing = f"the host loader is for Linux (this is {sys.platform})"
     elif compiler is None:
@@ -63,9 +66,11 @@ def build_environment() -> BuildEnvironment:
         missing = f"no Python.h in {python_include} (install this Python's development headers)"
     elif not (fmi_include / "fmi2Functions.h").is_file():
         missing = f"no FMI 2 headers in {fmi_include}"
+    elif unrecordable:
+        missing = f"the path {unrecordable[0]!r} has a quote, backslash or newline, which the loader cannot record"
     else:
         missing = ""
-    return BuildEnvironment(compiler, environment_python(), str(libpython) if libpython else None,
+    return BuildEnvironment(compiler, python, str(libpython) if libpython else None,
                             str(python_include), str(fmi_include), missing)
 
 
@@ -77,8 +82,8 @@ def environment_python() -> str:
 
 
 def _c_string(text: str) -> str:
-    if any(c in text for c in '"\\\n\r'):
-        raise ValueError(f"path {text!r} has a quote, backslash or newline, which the loader cannot record")
+    """A C string literal of a path that build_environment accepted (no character needs escaping)."""
+    assert not any(c in text for c in _NOT_IN_C_STRING), text
     return f'"{text}"'
 
 
