@@ -14,7 +14,9 @@
       in, with its libpython RAILCOSIM_LIBPYTHON), or the one named by the environment variable
       RAILCOSIM_FMU_PYTHON (with the libpython that python reports: the loader runs it once to ask),
       so that this environment's site-packages are found. Isolated: PYTHON* environment variables and the user site
-      are ignored, and no signal handler is installed (the host owns its signals). It then releases
+      are ignored, and no signal handler is installed (the host owns its signals). BLAS is limited to
+      one thread (OPENBLAS_NUM_THREADS/OMP_NUM_THREADS set to 1 unless the host set them), as in
+      railcosim's own master. It then releases
       the GIL, so that pythonfmu's PyGILState_Ensure works from any host thread, and never finalises
       Python (the process ends with it);
    3. loads <id>_pythonfmu.so and forwards every fmi2 function to it. When the host unloads this
@@ -168,6 +170,10 @@ static int start_python(void) {
         return fail("cannot make %s global: %s", libpython, dlerror());
     if (api.Py_IsInitialized()) return 0;
 
+    /* The models use small matrices: BLAS worker threads only add contention (and differ in the last bits
+       from a one-thread run). Only when this loader starts Python, and only where the host set nothing. */
+    setenv("OPENBLAS_NUM_THREADS", "1", 0);
+    setenv("OMP_NUM_THREADS", "1", 0);
     PyConfig config;
     api.PyConfig_InitIsolatedConfig(&config); /* also: install_signal_handlers = 0 */
     PyStatus status = api.PyConfig_SetBytesString(&config, &config.executable, exe);

@@ -156,9 +156,9 @@ def test_runs_in_a_c_host_with_a_clean_environment(c_host, built_fmus, tmp_path,
     assert run.returncode == 0, run.stderr  # every call returned fmi2OK, every output finite, clean exit
     assert run.rows.shape == (N_STEPS + 1, 1 + len(run.outputs))
     check(run, build.adapter_module(name).default_parameters())
-    # the loader forwards: the Python host computes the same numbers, to the round-off of BLAS run on more
-    # threads in the C host (identical bits when both have OPENBLAS_NUM_THREADS=1, as this process has)
-    np.testing.assert_allclose(run.rows, run_in_fmpy(built_fmus[name], inputs), rtol=1e-10, atol=1e-12)
+    # the loader forwards: the Python host computes the same numbers, bit for bit (one BLAS thread in both:
+    # the loader sets it where the host did not, as this process has)
+    np.testing.assert_array_equal(run.rows, run_in_fmpy(built_fmus[name], inputs))
 
 
 def test_environment_variable_chooses_the_interpreter(c_host, built_fmus, tmp_path):
