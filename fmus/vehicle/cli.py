@@ -19,7 +19,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--parameter-set", default="default",
                         help="flexible_bogie parameter set: default, manchester, worn_wheels")
     parser.add_argument("--set", dest="params", action="append", default=[], metavar="NAME=VALUE",
-                        help="override a numeric model parameter, e.g. membrane_axial_stiffness_N_per_m=8e8 (repeatable)")
+                        help="override a numeric model parameter, e.g. web_thickness_m=0.03 (repeatable)")
     parser.add_argument("--speed", type=float, metavar="M_PER_S",
                         help="flexible_bogie: also list the damped gyroscopic modes of the reduced model at this speed")
     parser.add_argument("--plot", metavar="DIR", help="write a PNG of every listed mode shape into DIR")
@@ -56,9 +56,14 @@ def run(args) -> int:
     sections = []
     if model == "flexible_bogie":
         ring = vm.wheel_ring_frequencies(p)
-        print(f"wheel alone (hub clamped): one-nodal-diameter {ring['one_nodal_diameter_Hz']:.2f} Hz (ring tilt), "
-              f"zero-nodal-diameter {ring['zero_nodal_diameter_Hz']:.2f} Hz (ring axial)")
-        sections = [("free-free wheelset (not rotating)", vm.wheelset_free_modes(p, fmax)),
+        print(f"wheel web (annular plate, rim as a ring): k_theta {ring['k_theta_N_m_per_rad']:.4g} N m/rad, "
+              f"k_axial {ring['k_axial_N_per_m']:.4g} N/m; wheel alone (hub clamped): one-nodal-diameter "
+              f"{ring['one_nodal_diameter_Hz']:.2f} Hz (ring tilt), zero-nodal-diameter {ring['zero_nodal_diameter_Hz']:.2f} Hz (ring axial)")
+        free = vm.wheelset_free_modes(p, max(fmax, 1000.0))
+        print("wheel modes of the free wheelset (paper: one-nodal-diameter 80-100 Hz, zero-nodal-diameter 230-350 Hz):")
+        for name, m in vm.paper_wheel_modes(free).items():
+            print(f"  {name}: {m.frequency_Hz:.2f} Hz")
+        sections = [("free-free wheelset (not rotating)", [m for m in free if m.frequency_Hz <= fmax]),
                     ("bogie on rigid supports (contact points pinned vertically, not rotating)", vm.bogie_supported_modes(p, fmax))]
         speed = getattr(args, "speed", None)
         if speed is not None:

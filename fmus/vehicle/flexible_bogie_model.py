@@ -61,8 +61,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from fmus.lti_integrator import FirstOrderHoldIntegrator
+from fmus.vehicle.wheel_web import membrane_stiffness, web_geometry
 from fmus.vehicle.wheelset_beam import (
-    DOFS_PER_NODE, UX, UZ, Material, Ring, ShaftSegment, WheelsetFE, assemble_wheelset, mesh_nodes,
+    DOFS_PER_NODE,
+    UX,
+    UZ,
+    Material,
+    Ring,
+    ShaftSegment,
+    WheelsetFE,
+    assemble_wheelset,
+    mesh_nodes,
 )
 
 GRAVITY_M_PER_S2 = 9.81
@@ -101,8 +110,6 @@ def _default_set() -> dict[str, float]:
         "web_thickness_m": 0.035,
         "hub_outer_radius_m": 0.14,
         "hub_length_m": 0.19,
-        "membrane_rotational_stiffness_N_m_per_rad": 1.7e7,  # [calc] tuned: first 1-ND wheelset mode 80-100 Hz [paper]
-        "membrane_axial_stiffness_N_per_m": 9.0e8,  # [calc] tuned: 0-ND mode 230-350 Hz [paper]
         "axlebox_mass_kg": 60.0,  # [estimate] unsprung mass per wheel then ~0.65 t [sheet §4: 0.55-0.75 t]
         # frame [sheet §4] 1.5-2.0 t, pitch 1.5-2.5e3 kg m^2; roll/yaw [estimate] as rigid_bogie
         "frame_mass_kg": 1800.0,
@@ -222,9 +229,10 @@ def wheelset_fe(p: dict[str, float], with_axleboxes: bool = True) -> WheelsetFE:
     """The free wheelset FE (rings 0 = right (+y), 1 = left (-y)); axle boxes as lumped masses if asked."""
     lay = axle_layout(p)
     wi = wheel_inertias(p)
+    web = membrane_stiffness(web_geometry(p))
     nodes = mesh_nodes(lay.segments, p["axle_max_element_length_m"], (0.0, lay.hub_y, -lay.hub_y, lay.journal_y, -lay.journal_y))
     rings = [Ring(y_hub=s * lay.hub_y, mass=wi["ring_mass"], I_diametral=wi["ring_I_diametral"], I_polar=wi["ring_I_polar"],
-                  k_theta=p["membrane_rotational_stiffness_N_m_per_rad"], k_axial=p["membrane_axial_stiffness_N_per_m"],
+                  k_theta=web["k_theta"], k_axial=web["k_axial"],
                   hub_mass=wi["hub_mass"], hub_I_diametral=wi["hub_I_diametral"], hub_I_polar=wi["hub_I_polar"])
              for s in (1.0, -1.0)]
     material = Material(p["young_modulus_Pa"], p["poisson_ratio"], p["density_kg_per_m3"])

@@ -101,8 +101,11 @@ def describe_wheelset_mode(fe: WheelsetFE, q: np.ndarray, f: float, offset: int 
     else:
         text = f"{plane}-plane bending ({_profile_text(fe, local, comp)})"
     if tilt > 0.3:
-        text = f"one-nodal-diameter wheel mode: rims tilting about the {'longitudinal' if plane == 'vertical' else 'vertical'} " \
-               f"diameter ({100 * tilt:.0f} % KE), {text}"
+        k = 1 if plane == "vertical" else 2
+        tilts = [local[t[k]] for t in fe.ring_dofs]
+        sense = "in the same sense" if tilts[0] * tilts[-1] > 0 else "in opposite senses"
+        text = f"one-nodal-diameter wheel mode: rims tilting {sense} about the " \
+               f"{'longitudinal' if plane == 'vertical' else 'vertical'} diameter ({100 * tilt:.0f} % KE), {text}"
     return text
 
 
@@ -124,14 +127,35 @@ def wheelset_free_modes(params: dict | None = None, max_frequency: float = 2000.
             for k in range(len(f)) if f[k] <= max_frequency]
 
 
+def paper_wheel_modes(modes: list[Mode]) -> dict[str, Mode]:
+    """The wheel modes the source paper names, from the free-free wheelset's modes (lowest of each kind).
+
+    Keys: 'one-nodal-diameter, rims in opposite senses' (with the axle's first bending), 'one-nodal-diameter,
+    rims in the same sense', 'zero-nodal-diameter, rims in opposition', 'zero-nodal-diameter, rims in phase'.
+    """
+    kinds = {"one-nodal-diameter, rims in opposite senses": ("one-nodal-diameter", "in opposite senses"),
+             "one-nodal-diameter, rims in the same sense": ("one-nodal-diameter", "in the same sense"),
+             "zero-nodal-diameter, rims in opposition": ("zero-nodal-diameter", "in opposition"),
+             "zero-nodal-diameter, rims in phase": ("zero-nodal-diameter", "in phase")}
+    found = {}
+    for key, (family, pattern) in kinds.items():
+        match = [m for m in modes if m.description.startswith(family) and pattern in m.description]
+        if match:
+            found[key] = min(match, key=lambda m: m.frequency_Hz)
+    return found
+
+
 def wheel_ring_frequencies(params: dict | None = None) -> dict[str, float]:
     """Wheel alone, hub clamped: ring tilt (one-nodal-diameter) and ring axial (zero-nodal-diameter), Hz."""
     from fmus.vehicle.flexible_bogie_model import parameter_set, wheel_inertias
+    from fmus.vehicle.wheel_web import membrane_stiffness, web_geometry
 
     p = parameter_set("default") if params is None else params
     wi = wheel_inertias(p)
-    return {"one_nodal_diameter_Hz": float(np.sqrt(p["membrane_rotational_stiffness_N_m_per_rad"] / wi["ring_I_diametral"]) / (2 * np.pi)),
-            "zero_nodal_diameter_Hz": float(np.sqrt(p["membrane_axial_stiffness_N_per_m"] / wi["ring_mass"]) / (2 * np.pi))}
+    k = membrane_stiffness(web_geometry(p))
+    return {"one_nodal_diameter_Hz": float(np.sqrt(k["k_theta"] / wi["ring_I_diametral"]) / (2 * np.pi)),
+            "zero_nodal_diameter_Hz": float(np.sqrt(k["k_axial"] / wi["ring_mass"]) / (2 * np.pi)),
+            "k_theta_N_m_per_rad": k["k_theta"], "k_axial_N_per_m": k["k_axial"]}
 
 
 def _null_space(Cn: np.ndarray) -> np.ndarray:
@@ -142,7 +166,11 @@ def _null_space(Cn: np.ndarray) -> np.ndarray:
 
 def bogie_supported_modes(params: dict | None = None, max_frequency: float = 2000.0) -> list[Mode]:
     """Flexible bogie with its four contact points pinned vertically, not rotating."""
-    from fmus.vehicle.flexible_bogie_model import FRAME_DOFS, build_bogie_fe, parameter_set
+    from fmus.vehicle.flexible_bogie_model import (
+        FRAME_DOFS,
+        build_bogie_fe,
+        parameter_set,
+    )
 
     p = parameter_set("default") if params is None else params
     fe = build_bogie_fe(p, speed=0.0)
@@ -176,7 +204,10 @@ def bogie_supported_modes(params: dict | None = None, max_frequency: float = 200
 
 def rigid_bogie_modes(params: dict | None = None, max_frequency: float = 2000.0) -> list[Mode]:
     """Rigid bogie: modes on its suspension (free wheels) and with the contact points pinned."""
-    from fmus.vehicle.rigid_bogie_model import freight_bogie_rigid_parameters, rigid_bogie_system
+    from fmus.vehicle.rigid_bogie_model import (
+        freight_bogie_rigid_parameters,
+        rigid_bogie_system,
+    )
 
     p = freight_bogie_rigid_parameters() if params is None else params
     sys = rigid_bogie_system(p)

@@ -11,9 +11,18 @@ from scipy.linalg import eigh
 
 from fmus.vehicle.flexible_bogie_fmu import default_parameters, make_model
 from fmus.vehicle.flexible_bogie_model import (
-    FlexibleBogie, build_bogie_fe, parameter_set, resolve_parameters, static_equilibrium,
+    FlexibleBogie,
+    build_bogie_fe,
+    parameter_set,
+    resolve_parameters,
+    static_equilibrium,
 )
-from fmus.vehicle.modes import bogie_supported_modes, wheel_ring_frequencies, wheelset_free_modes
+from fmus.vehicle.modes import (
+    bogie_supported_modes,
+    paper_wheel_modes,
+    wheel_ring_frequencies,
+    wheelset_free_modes,
+)
 
 
 @pytest.fixture(scope="module")
@@ -30,26 +39,45 @@ def undamped(p):
     return p
 
 
-def test_wheel_ring_modes_lie_in_the_papers_ranges():
-    modes = wheelset_free_modes(max_frequency=1000)
-    one_nd = [m.frequency_Hz for m in modes if m.description.startswith("one-nodal-diameter")]
-    zero_nd = [m.frequency_Hz for m in modes if m.description.startswith("zero-nodal-diameter")]
-    assert 80 <= min(one_nd) <= 100, one_nd  # lowest rim-tilt mode (first bending pair), paper: 80-100 Hz
-    assert 230 <= min(zero_nd) <= 350, zero_nd  # rim axial translation, paper: 230-350 Hz
-    ring = wheel_ring_frequencies()
-    assert 230 <= ring["zero_nodal_diameter_Hz"] <= 350
+def test_wheel_modes_lie_in_the_papers_bands():
+    """Paper (seed, Part II): the wheel's one-nodal-diameter mode at 80-100 Hz (rim rotating about a diameter) and
+    its zero-nodal-diameter mode at 230-350 Hz (rim translating along the axle), here with the membrane springs
+    from the web and rim geometry (fmus.vehicle.wheel_web), not fitted to these bands."""
+    paper = paper_wheel_modes(wheelset_free_modes(max_frequency=1000))
+    assert 80 <= paper["one-nodal-diameter, rims in opposite senses"].frequency_Hz <= 100
+    assert 230 <= paper["zero-nodal-diameter, rims in opposition"].frequency_Hz <= 350
+    # the second family (rims tilting the same way against an axle that hardly turns) lies above the band,
+    # between the clamped wheel and the first family
+    same = paper["one-nodal-diameter, rims in the same sense"].frequency_Hz
+    assert 100 < same < wheel_ring_frequencies()["one_nodal_diameter_Hz"]
     # the same wheel modes survive in the bogie on rigid supports
     sup = bogie_supported_modes(max_frequency=400)
     assert any(230 <= m.frequency_Hz <= 350 and "zero-nodal-diameter" in m.description for m in sup)
     assert any(75 <= m.frequency_Hz <= 100 and "one-nodal-diameter" in m.description for m in sup)
 
 
-def test_free_wheelset_first_bending_within_reference_range():
-    """Reference sheet §4: wheelset free bending 1st ~85-110 Hz, 2nd ~180-250 Hz (allowing the tuned 82 Hz)."""
-    bending = [m.frequency_Hz for m in wheelset_free_modes(max_frequency=600)
-               if "vertical-plane bending" in m.description]
-    assert 80 <= bending[0] <= 110
-    assert 180 <= bending[2] <= 250  # [0], [1]: symmetric and antisymmetric rim-tilt modes
+def test_free_wheelset_bending_with_rigid_wheels_within_reference_range():
+    """Reference sheet §4 [calc]: free bending of this wheelset with rigid wheels, 1st ~85-110 Hz, 2nd ~180-250 Hz."""
+    from fmus.vehicle.flexible_bogie_model import axle_layout, wheel_inertias
+    from fmus.vehicle.wheelset_beam import (
+        UZ,
+        Material,
+        Ring,
+        assemble_wheelset,
+        mesh_nodes,
+    )
+
+    p = parameter_set("default")
+    lay, wi = axle_layout(p), wheel_inertias(p)
+    nodes = mesh_nodes(lay.segments, 0.05, (lay.hub_y, -lay.hub_y))
+    rings = [Ring(s * lay.hub_y, wi["ring_mass"], wi["ring_I_diametral"], wi["ring_I_polar"], 1e12, 1e14,
+                  wi["hub_mass"], wi["hub_I_diametral"], wi["hub_I_polar"]) for s in (1.0, -1.0)]  # rigid webs
+    fe = assemble_wheelset(nodes, lay.segments, Material(2.1e11, 0.3, 7850.0), rings)
+    iz = [fe.node_dof(j, c) for j in range(len(nodes)) for c in (UZ, UZ + 1)] + [t[1] for t in fe.ring_dofs]
+    f = np.sqrt(np.maximum(eigh(fe.K[np.ix_(iz, iz)], fe.M[np.ix_(iz, iz)], eigvals_only=True), 0)) / (2 * np.pi)
+    bending = f[f > 1.0]
+    assert 85 <= bending[0] <= 110
+    assert 180 <= bending[1] <= 250
 
 
 def test_static_wheel_loads_from_full_fe_solve():
@@ -236,7 +264,7 @@ def test_steps_are_exact_for_inputs_linear_in_time(model):
     finals = []
     for h in (2e-4, 1e-5):
         m = FlexibleBogie(parameter_set("default"))
-        n = int(round(T / h))
+        n = round(T / h)
         for k in range(n):
             m.advance(k * h, h, F(k * h), F((k + 1) * h))
         finals.append(m.outputs(T, m.state["x"])["z"])

@@ -8,7 +8,6 @@ import argparse
 import re
 
 import numpy as np
-import pytest
 from scipy.linalg import eigh
 
 from fmus.vehicle import cli
@@ -35,8 +34,21 @@ def test_flexible_bogie_modes_listed_with_descriptions(capsys):
     assert any("torsion" in line for _, line in lines)
 
 
+def test_paper_wheel_modes_printed_in_their_bands(capsys):
+    """The summary lines name the source paper's wheel modes; both bands (seed, Part II) are pinned here."""
+    assert cli.run(parse("--max-frequency", "50")) == 0
+    out = capsys.readouterr().out
+    f = {m.group(1): float(m.group(2)) for m in re.finditer(r"^  ([a-z -]+, rims [a-z ]+): (\d+\.\d+) Hz$", out, re.MULTILINE)}
+    assert 80 <= f["one-nodal-diameter, rims in opposite senses"] <= 100
+    assert 230 <= f["zero-nodal-diameter, rims in opposition"] <= 350
+    assert f["one-nodal-diameter, rims in the same sense"] > 100 and f["zero-nodal-diameter, rims in phase"] > 230
+
+
 def test_rigid_bogie_modes_match_an_independent_eigen_solve(capsys):
-    from fmus.vehicle.rigid_bogie_model import freight_bogie_rigid_parameters, rigid_bogie_system
+    from fmus.vehicle.rigid_bogie_model import (
+        freight_bogie_rigid_parameters,
+        rigid_bogie_system,
+    )
 
     assert cli.run(parse("--model", "rigid_bogie")) == 0
     freqs = sorted(f for f, _ in hz_lines(capsys.readouterr().out))
@@ -69,7 +81,7 @@ def test_running_modes_are_damped_and_split_by_the_spin(capsys):
     from fmus.vehicle.modes import running_modes
 
     def one_nd(speed):
-        return np.array(sorted(m.frequency_Hz for m in running_modes(None, speed, 150) if "one-nodal-diameter" in m.description))
+        return np.array(sorted(m.frequency_Hz for m in running_modes(None, speed, 250) if "one-nodal-diameter" in m.description))
 
     slow, fast = one_nd(1e-3), one_nd(120 / 3.6)
     assert len(slow) == len(fast) >= 4 and np.abs(fast - slow).max() > 0.5  # Hz
