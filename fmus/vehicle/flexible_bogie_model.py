@@ -140,7 +140,22 @@ def _default_set() -> dict[str, float]:
         "rotary_inertia": 1.0,  # 1 = Rayleigh beam (cross-section rotary inertia), 0 = pure Euler-Bernoulli
         "shear_deformation": 0.0,  # 1 = Timoshenko axle elements (shear + rotary inertia); 0 = as the paper
         "rotating_damping": 1.0,  # 1 = circulatory terms of Kelvin-Voigt damping in the spinning wheelsets
-    }
+    } | unbalance_parameters()
+
+
+def unbalance_parameters() -> dict[str, float]:
+    """Per wheel i: static unbalance (mass x eccentricity, kg m) and couple unbalance (kg m^2), none by default.
+
+    Phases (rad): angular position of the unbalance at t = 0, from the downward vertical (towards the
+    contact) in the direction of rotation; for the couple, of its mass on the +y (right) side of the wheel
+    plane. Two wheels' static unbalances make the wheelset's static (in phase) and dynamic (in opposition,
+    a rotating moment) unbalance.
+    """
+    out = {}
+    for i in range(1, N_WHEELS + 1):
+        out |= {f"wheel[{i}].unbalance_kg_m": 0.0, f"wheel[{i}].unbalance_phase_rad": 0.0,
+                f"wheel[{i}].couple_unbalance_kg_m2": 0.0, f"wheel[{i}].couple_unbalance_phase_rad": 0.0}
+    return out
 
 
 PARAMETER_SETS = {
@@ -264,6 +279,7 @@ class BogieFE:
     gravity_load: np.ndarray  # absolute static load vector: gravity + car body load on the secondary springs
     journal_nodes: list[int]
     K_secondary: np.ndarray  # the secondary springs' share of K (frame to the fixed car body)
+    unbalance: np.ndarray  # n x 2: rotating unbalance loads per unit omega_s^2 on cos, sin(omega_s t)
 
     @property
     def n(self) -> int:
@@ -352,6 +368,14 @@ def build_bogie_fe(p: dict[str, float], speed: float | None = None) -> BogieFE:
         for key, row in fe.contact_rows(ring, R, e).items():
             rows[key][i, offsets[k]:offsets[k] + nw] = row
     loads = np.hstack([-rows["z"].T, rows["x"].T, rows["y"].T, rows["theta_z"].T])
+    unbalance = np.zeros((n, 2))
+    sense = np.sign(omega_s)  # phases count in the direction of rotation; angles about +y = sense * phase
+    for i in range(N_WHEELS):
+        k, ring = divmod(i, 2)
+        w = f"wheel[{i + 1}]."
+        unbalance[offsets[k]:offsets[k] + nw] += ws[k].rotating_unbalance(
+            ring, p[w + "unbalance_kg_m"], sense * p[w + "unbalance_phase_rad"],
+            p[w + "couple_unbalance_kg_m2"], sense * p[w + "couple_unbalance_phase_rad"])
 
     # absolute static loads: gravity on every mass plus the car-body load on the secondary springs
     rz = np.zeros(n)
@@ -365,7 +389,7 @@ def build_bogie_fe(p: dict[str, float], speed: float | None = None) -> BogieFE:
     labels = [f"ws{k + 1}.{lab}" for k, fe in enumerate(ws) for lab in fe.labels] + [f"frame.{d}" for d in FRAME_DOFS]
     return BogieFE(M=M, K=K, C=C, G=G, KC=KC, loads=loads, rows=rows, wheelsets=ws, offsets=offsets, frame=f0,
                    labels=labels, omega_s=omega_s, gravity_load=gravity_load, journal_nodes=journal_nodes,
-                   K_secondary=K_sec)
+                   K_secondary=K_sec, unbalance=unbalance)
 
 
 def static_equilibrium(fe: BogieFE) -> tuple[np.ndarray, np.ndarray]:
@@ -428,7 +452,9 @@ class FlexibleBogie:
     def __init__(self, params: dict[str, float]):
         self.p = p = dict(params)
         self.fe = fe = build_bogie_fe(p)
-        self.reduction = red = modal_reduction(fe.M, fe.K, fe.loads, p["mode_cutoff_Hz"], bool(p["static_correction"]))
+        self.unbalanced = bool(np.any(fe.unbalance))
+        corrected = np.hstack([fe.loads, fe.unbalance]) if self.unbalanced else fe.loads
+        self.reduction = red = modal_reduction(fe.M, fe.K, corrected, p["mode_cutoff_Hz"], bool(p["static_correction"]))
         T = red.T
         m = T.shape[1]
         Mr = T.T @ fe.M @ T
@@ -439,12 +465,18 @@ class FlexibleBogie:
         Minv = np.linalg.inv(self.M_reduced)
         self.A = np.block([[np.zeros((m, m)), np.eye(m)], [-Minv @ Kr, -Minv @ Cr]])
         self.B = np.vstack([np.zeros((m, N_LOADS)), Minv @ (T.T @ fe.loads)])
-        self.integrator = FirstOrderHoldIntegrator(self.A, self.B)
+        self.omega_s = w = fe.omega_s
+        # unbalance: x' = A x + B u + B_unbalance [cos(omega_s t), sin(omega_s t)]
+        self.B_unbalance = np.vstack([np.zeros((m, 2)), w * w * (Minv @ (T.T @ fe.unbalance))])
+        if self.unbalanced:  # integrated exactly: cos and sin as two more states of a harmonic exosystem
+            A_aug = np.block([[self.A, self.B_unbalance], [np.zeros((2, 2 * m)), np.array([[0.0, -w], [w, 0.0]])]])
+            self.integrator = FirstOrderHoldIntegrator(A_aug, np.vstack([self.B, np.zeros((2, N_LOADS))]))
+        else:
+            self.integrator = FirstOrderHoldIntegrator(self.A, self.B)
         self.n_coordinates = m
         self.F_static = np.full(N_WHEELS, p["static_wheel_load_N"])
         self.u_static = np.concatenate([self.F_static, np.zeros(3 * N_WHEELS)])
         self.speed = p["speed_m_per_s"]
-        self.omega_s = fe.omega_s
         R = p["wheel_radius_m"]
         self.Z, self.X, self.Y = fe.rows["z"] @ T, fe.rows["x"] @ T, fe.rows["y"] @ T
         self.TX, self.TZ = fe.rows["theta_x"] @ T, fe.rows["theta_z"] @ T
@@ -475,12 +507,21 @@ class FlexibleBogie:
         out["V"] = np.full(N_WHEELS, self.speed)
         return out
 
+    def spin_phase(self, t: float) -> np.ndarray:
+        """[cos(omega_s t), sin(omega_s t)]: the state of the unbalance exosystem at time t (s)."""
+        return np.array([np.cos(self.omega_s * t), np.sin(self.omega_s * t)])
+
     def derivative(self, t: float, x: np.ndarray, F: np.ndarray) -> np.ndarray:
-        return self.A @ x + self.B @ self._inputs(F)
+        dx = self.A @ x + self.B @ self._inputs(F)
+        return dx + self.B_unbalance @ self.spin_phase(t) if self.unbalanced else dx
 
     def advance(self, t: float, h: float, F0: np.ndarray, F1: np.ndarray) -> np.ndarray:
         u0, u1 = self._inputs(F0), self._inputs(F1)
-        self.state["x"] = self.integrator.step(self.state["x"], u0, u1, h)
+        x = self.state["x"]
+        if self.unbalanced:
+            self.state["x"] = self.integrator.step(np.concatenate([x, self.spin_phase(t)]), u0, u1, h)[:x.size]
+        else:
+            self.state["x"] = self.integrator.step(x, u0, u1, h)
         return self.state["x"]
 
     def energy(self, x: np.ndarray) -> float:

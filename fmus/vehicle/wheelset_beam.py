@@ -28,6 +28,7 @@ tau*omega_s*KR (KR skew, from the rotation of the bending planes: (d/dt)_rot u =
 """
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -90,7 +91,7 @@ def mesh_nodes(segments: list[ShaftSegment], max_element_length: float, required
     """Node positions: segment ends and ``required`` points, each interval split evenly to <= max length."""
     points = sorted({round(float(v), 12) for s in segments for v in (s.y0, s.y1)} | {round(float(v), 12) for v in required})
     nodes = [points[0]]
-    for a, b in zip(points[:-1], points[1:]):
+    for a, b in itertools.pairwise(points):
         n = max(1, int(np.ceil((b - a) / max_element_length - 1e-9)))
         nodes.extend(a + (b - a) * np.arange(1, n + 1) / n)
     return np.array(nodes)
@@ -184,6 +185,34 @@ class WheelsetFE:
             "theta_x": self.row([(itx, 1.0)]),
             "theta_z": self.row([(itz, 1.0)]),
         }
+
+    def rotating_unbalance(self, ring: int, static_kg_m: float, static_angle: float,
+                           couple_kg_m2: float, couple_angle: float) -> np.ndarray:
+        """n x 2 loads [P_c, P_s] of the unbalance of wheel ``ring`` per unit spin squared.
+
+        With the spin omega_s about +y the generalised force is f(t) = omega_s^2 (P_c cos(omega_s t) +
+        P_s sin(omega_s t)). Static unbalance U = m e (kg m): a mass whose direction from the axis is
+        the rotation about +y by chi = omega_s t + ``static_angle`` of the downward vertical, u = (sin chi,
+        0, cos chi); its centrifugal force U omega_s^2 u acts on the hub node (the ring moves radially
+        with it). Couple unbalance U_c (kg m^2): equal and opposite masses on either side of the wheel
+        plane, the one on the +y side at angle ``couple_angle``; its moment U_c omega_s^2 (e_y x u) =
+        U_c omega_s^2 (cos chi, 0, -sin chi) acts on the ring's tilts (theta_x, theta_z).
+        """
+        j = self.hub_nodes[ring]
+        _, itx, itz = self.ring_dofs[ring]
+
+        def sin_chi(a):  # sin(omega_s t + a) = sin a cos(omega_s t) + cos a sin(omega_s t): coefficients
+            return np.array([np.sin(a), np.cos(a)])
+
+        def cos_chi(a):
+            return np.array([np.cos(a), -np.sin(a)])
+
+        P = np.zeros((self.n, 2))
+        P[self.node_dof(j, UX)] += static_kg_m * sin_chi(static_angle)
+        P[self.node_dof(j, UZ)] += static_kg_m * cos_chi(static_angle)
+        P[itx] += couple_kg_m2 * cos_chi(couple_angle)
+        P[itz] -= couple_kg_m2 * sin_chi(couple_angle)
+        return P
 
     def rigid_translation(self, axis: str) -> np.ndarray:
         """q of a unit rigid translation along 'x', 'y' or 'z'."""
