@@ -60,6 +60,11 @@ _BALANCING_REFERENCES: list[dict] = []
 MODEL_SECONDS: dict[str, float] = {}
 
 INTERPOLATION_MODES = ("hold", "linear")
+RUNTIME_PARAMETERS = {  # parameters every railcosim FMU has besides its model's: name -> (default, description)
+    "input_interpolation": ("hold", "how inputs vary across a step: 'hold' (FMI standard: the values set before "
+                            "doStep(t, h) are those at t, held) or 'linear' (railcosim's implicit coupling: they are the "
+                            "values at t + h, reached linearly from the last accepted ones; second order in h)"),
+}
 _UNIT_PREFIX = re.compile(r"^\[([^\]]*)\]\s*(.*)$", re.S)
 N_WHEELS = 4  # the interface contract's wheels: 1 = wheelset 1 right, 2 = wheelset 1 left, 3, 4 likewise
 
@@ -147,10 +152,8 @@ class RailcosimSlave(Fmi2Slave):
         self._initializing = True
         self._inputs_changed = False
         self._failure: str | None = None
-        self.add_parameter("input_interpolation", "hold",
-                           "how inputs vary across a step: 'hold' (FMI standard: the values set before doStep(t, h) "
-                           "are those at t, held) or 'linear' (railcosim's implicit coupling: they are the values at "
-                           "t + h, reached linearly from the last accepted ones; second order in h)")
+        for name, (default, description) in RUNTIME_PARAMETERS.items():
+            self.add_parameter(name, default, description)
 
     @property
     def has_feedthrough(self) -> bool:

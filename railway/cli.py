@@ -71,11 +71,14 @@ def add_verify_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--step", type=float, help="macro step (s)")
     p.add_argument("--algorithm", help="coupling algorithm")
     p.add_argument("--acceleration", help="acceleration scheme")
-    p.add_argument("--tol", type=float, default=0.01, help="max force error relative to the static load (default 0.01)")
+    p.add_argument("--tol", type=float, default=0.01, help="max normal force error relative to the static load (default 0.01)")
+    p.add_argument("--creep-tol", type=float, default=0.02,
+                   help="max error of each coupled creep force or moment (Fx, Fy, Mz) relative to its largest "
+                        "reference value (default 0.02)")
 
 
 def run_verify(args) -> int:
-    """Exit 5 when the co-simulation's largest force error exceeds --tol."""
+    """Exit 5 when the largest normal force error exceeds --tol or a creep force error --creep-tol."""
     import json
     import sys
 
@@ -91,7 +94,10 @@ def run_verify(args) -> int:
     args.set = overrides
     result = verify(load_from_args(args))
     print(result.line())
-    if result.max_force_error > args.tol:
-        print(f"verification failed: max_force_error {result.max_force_error:.3g} > tol {args.tol:g}", file=sys.stderr)
+    failed = [f"max_force_error {result.max_force_error:.3g} > tol {args.tol:g}"] if result.max_force_error > args.tol else []
+    failed += [f"max_{k}_error {v:.3g} > creep tol {args.creep_tol:g} (peak {result.creep_peaks[k]:.4g})"
+               for k, v in result.creep_errors.items() if v > args.creep_tol]
+    if failed:
+        print(f"verification failed: {'; '.join(failed)}", file=sys.stderr)
         return 5
     return 0

@@ -5,7 +5,11 @@ import numpy as np
 
 from contact_model.normal_contact import N_WHEELS
 from fmus.fmu_runtime import RailcosimSlave
-from fmus.wheel_rail.contact_parameters import default_parameters, make_model, make_tangential
+from fmus.wheel_rail.contact_parameters import (
+    default_parameters,
+    make_model,
+    make_tangential,
+)
 
 FMU_NAME = "hertz"
 FMU_ROLE = "wheel_rail"
@@ -37,6 +41,38 @@ OUTPUTS = (("Fz", "[N] normal contact force on wheel {i}, compression positive",
 STATIC_LOAD = "Fz_static"
 
 
+def split_inputs(u: np.ndarray) -> list[np.ndarray]:
+    """The inputs u (INPUTS order, wheel by wheel) as one array per INPUTS row."""
+    return [u[k * N_WHEELS:(k + 1) * N_WHEELS] for k in range(len(INPUTS))]
+
+
+def contact_outputs(normal, tangential, u: np.ndarray, speed: np.ndarray) -> np.ndarray:
+    """Every output (OUTPUTS order, wheel by wheel) from every input u and the wheel speeds along the track (m/s).
+
+    ``normal``: the initialized WheelRailNormalContact; ``tangential``: the TangentialContact. FMI-free:
+    the FMU and the monolithic reference (railway.reference_blocks) both evaluate the contact here.
+    """
+    zw, vw, zr, vr, x, _, vx_slip, vy, omega_z, V = split_inputs(u)
+    n = normal.evaluate(zw, vw, zr, vr, x, speed)
+    t = tangential.evaluate(n.a, n.b, n.force, vx_slip, vy, omega_z, V)
+    return np.concatenate([n.force, t.Fx, t.Fy, t.Mz, n.penetration, n.a, n.b, n.p0, t.xi, t.eta, t.phi,
+                           t.adhesion, normal.irregularity(x)])
+
+
+def contact_initial_outputs(u: np.ndarray) -> np.ndarray:
+    """Outputs before initialization: the wheels rest with their static loads, everything else 0."""
+    out = np.zeros(len(OUTPUTS) * N_WHEELS)
+    out[:N_WHEELS] = split_inputs(u)[5]
+    return out
+
+
+def initialize_contact(normal, tangential, u: np.ndarray) -> np.ndarray:
+    """Fix the contact closures for the static loads at the present inputs; the outputs at rest."""
+    zw, _, zr, _, x, F_static = split_inputs(u)[:6]
+    normal.initialize(zw, zr, x, F_static)
+    return contact_outputs(normal, tangential, u, np.zeros(N_WHEELS))
+
+
 class WheelRailInterface(RailcosimSlave):
     """Normal and tangential contact of four wheels on two rails, each rail with its own irregularity."""
 
@@ -59,32 +95,17 @@ class WheelRailInterface(RailcosimSlave):
         self.tangential = make_tangential(self.params)  # stateless: not part of the FMU state
         return make_model(self.params)
 
-    @staticmethod
-    def _split(u: np.ndarray) -> list[np.ndarray]:
-        return [u[k * N_WHEELS:(k + 1) * N_WHEELS] for k in range(len(INPUTS))]
-
-    def _outputs(self, u: np.ndarray, speed: np.ndarray) -> np.ndarray:
-        zw, vw, zr, vr, x, _, vx_slip, vy, omega_z, V = self._split(u)
-        n = self.model.evaluate(zw, vw, zr, vr, x, speed)
-        t = self.tangential.evaluate(n.a, n.b, n.force, vx_slip, vy, omega_z, V)
-        return np.concatenate([n.force, t.Fx, t.Fy, t.Mz, n.penetration, n.a, n.b, n.p0, t.xi, t.eta, t.phi,
-                               t.adhesion, self.model.irregularity(x)])
-
     def initial_outputs(self, u):
-        F_static = self._split(u)[5]
-        out = np.zeros(len(OUTPUTS) * N_WHEELS)
-        out[:N_WHEELS] = F_static  # the wheels rest with their static loads
-        return out
+        return contact_initial_outputs(u)
 
     def initialize(self, u):
-        zw, _, zr, _, x, F_static = self._split(u)[:6]
-        self.model.initialize(zw, zr, x, F_static)
+        out = initialize_contact(self.model, self.tangential, u)
         self.model.state["speed"] = np.zeros(N_WHEELS)  # wheel speeds (m/s) estimated over the last step
-        return self._outputs(u, self.model.state["speed"])
+        return out
 
     def current_outputs(self, u):
-        return self._outputs(u, self.model.state["speed"])
+        return contact_outputs(self.model, self.tangential, u, self.model.state["speed"])
 
     def advance(self, t, h, u_start, u_end):
-        self.model.state["speed"] = (self._split(u_end)[4] - self._split(self.u_prev)[4]) / h
-        return self._outputs(u_end, self.model.state["speed"])
+        self.model.state["speed"] = (split_inputs(u_end)[4] - split_inputs(self.u_prev)[4]) / h
+        return contact_outputs(self.model, self.tangential, u_end, self.model.state["speed"])
