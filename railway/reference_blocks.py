@@ -77,10 +77,15 @@ class TrackBlock(Block):
     """A track model (fmus.model_protocols.TrackModel) with the TrackAdapter's ports: wheel x, Fz in; rail z, vz out."""
 
     role = "track"
+    maps = (("x", "Fz"), ("z", "vz"))  # the adapter's ports this block passes to the model, in the adapter's order
 
     def __init__(self, module: ModuleType, params: dict):
         from fmus.track.track_adapter import INPUTS, OUTPUTS, TrackAdapter
 
+        ports = (tuple(row[0] for row in INPUTS), tuple(row[0] for row in OUTPUTS))
+        if ports != self.maps:
+            raise NotImplementedError(f"the track FMUs have ports {ports}, the reference's TrackBlock maps {self.maps}: "
+                                      "extend TrackBlock (railway/reference_blocks.py) with the new ports")
         adapter = next(c for c in vars(module).values()
                        if isinstance(c, type) and issubclass(c, TrackAdapter) and c is not TrackAdapter)
         self.feedthrough = adapter.direct_feedthrough  # a quasi-static part of the deflection in the present loads
