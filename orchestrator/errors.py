@@ -50,3 +50,8 @@ class SimulationTerminated(RailcosimError):
         detail = f": {self.messages[-1]}" if self.messages else ""
         super().__init__(f"FMU instance '{instance}' requested the end of the simulation in the step from "
                          f"t={time_s:.9g} s{detail}")
+
+
+class InputWarning(UserWarning):
+    """Something in the input that is ignored as its standard specifies (e.g. an SSP parameter that matches
+    no FMU variable); the CLI prints it as one line and the run goes on."""

@@ -21,7 +21,7 @@ from types import SimpleNamespace
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from fmus.fmu_runtime import N_WHEELS, RUNTIME_PARAMETERS
+from fmus.fmu_runtime import N_WHEELS
 from orchestrator.errors import ScenarioError
 from orchestrator.scenario import Scenario
 from railway.reference_blocks import Block, make_block
@@ -78,7 +78,7 @@ def fmu_parameters(builtin: str) -> dict:
     """Every parameter of a built-in FMU with its default: its model's and the runtime's (input_interpolation)."""
     from fmus.build import adapter_module
 
-    return adapter_module(builtin).default_parameters() | {k: v for k, (v, _) in RUNTIME_PARAMETERS.items()}
+    return adapter_module(builtin).default_parameters()
 
 
 def _description(block: Block, parameters: dict) -> SimpleNamespace:

@@ -2,13 +2,14 @@
 
 Inputs wheel[i].x (m) and wheel[i].Fz (N, compression positive); outputs rail[i].z (m, down) and
 rail[i].vz (m/s) under each wheel. A concrete adapter sets ``model_factory`` (parameters ->
-TrackModel), ``parameter_defaults`` (-> dict), its FMI description and ``direct_feedthrough``: True
-for models whose rail deflection has a quasi-static part in the present loads (the beam tracks'
-static correction), so the outputs depend directly on every wheel's position and load.
+TrackModel), ``model_parameter_specs`` (-> dict of fmus.parameters.ParameterSpec), its FMI
+description and ``direct_feedthrough``: True for models whose rail deflection has a quasi-static
+part in the present loads (the beam tracks' static correction), so the outputs depend directly on
+every wheel's position and load.
 """
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -24,13 +25,13 @@ class TrackAdapter(RailcosimSlave):
     """Track ports over any TrackModel (fmus.model_protocols)."""
 
     model_factory: Callable[[dict], object]
-    parameter_defaults: Callable[[], dict]
+    model_parameter_specs: Callable[[], dict]
     direct_feedthrough: bool = False
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        for name, value in self.parameter_defaults().items():
-            self.add_parameter(name, value, f"{type(self).__name__} parameter {name}")
+        for name, spec in self.model_parameter_specs().items():
+            self.add_parameter(name, spec)
         self.add_wheel_inputs(INPUTS)
         every_wheel = [f"wheel[{j}].{key}" for key, *_ in INPUTS for j in range(1, N_WHEELS + 1)]
         self.add_wheel_outputs(OUTPUTS, body="rail", initial_dependencies=lambda i: every_wheel,

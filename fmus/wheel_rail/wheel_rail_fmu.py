@@ -4,9 +4,10 @@ from __future__ import annotations
 import numpy as np
 
 from contact_model.normal_contact import N_WHEELS
-from fmus.fmu_runtime import RailcosimSlave
+from fmus.fmu_runtime import COMMON_PARAMETER_SPECS, RailcosimSlave
+from fmus.parameters import defaults
 from fmus.wheel_rail.contact_parameters import (
-    default_parameters,
+    contact_parameter_specs,
     make_model,
     make_tangential,
 )
@@ -39,6 +40,15 @@ OUTPUTS = (("Fz", "[N] normal contact force on wheel {i}, compression positive",
            ("adhesion", "[1] share of the contact patch in stick, wheel {i}"),
            ("irregularity", "[m] rail irregularity depth under wheel {i}, positive downward"))
 STATIC_LOAD = "Fz_static"
+
+
+def parameter_specs() -> dict:
+    """Every FMU parameter: the runtime's plus the contact's."""
+    return COMMON_PARAMETER_SPECS | contact_parameter_specs()
+
+
+def default_parameters() -> dict:
+    return defaults(parameter_specs())
 
 
 def split_inputs(u: np.ndarray) -> list[np.ndarray]:
@@ -81,8 +91,8 @@ class WheelRailInterface(RailcosimSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.tangential = None
-        for name, value in default_parameters().items():
-            self.add_parameter(name, value, f"wheel-rail contact parameter {name}")
+        for name, spec in contact_parameter_specs().items():
+            self.add_parameter(name, spec)
         for body, key, start, text in INPUTS:
             self.add_wheel_inputs([(key, start, text)], body=body)
         kinematics = [(body, key) for body, key, *_ in INPUTS if key != STATIC_LOAD]
