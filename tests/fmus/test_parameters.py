@@ -77,9 +77,10 @@ def test_every_parameter_is_declared_with_unit_bounds_and_description(name):
         if spec.fmi_type == "Real":
             assert spec.problem(math.nan) and spec.problem(math.inf), pname
         if pname.endswith(("_kg", "_kg_m2", "stiffness_N_per_m", "_EI_N_m2", "_Pa", "length_m", "spacing_m")) \
-                and "damping" not in pname:
+                and "damping" not in pname and "unbalance" not in pname:
             assert spec.problem(0.0) and spec.problem(-1.0), f"{pname}: a mass, stiffness or length must be > 0"
-        if pname.endswith(("damping_N_s_per_m", "damping_N_s_per_m2")) or pname == "friction_coefficient":
+        if pname.endswith(("damping_N_s_per_m", "damping_N_s_per_m2", "unbalance_kg_m", "unbalance_kg_m2")) \
+                or pname == "friction_coefficient":  # 0: no damping, a balanced wheel, no friction
             assert spec.problem(0.0) is None and spec.problem(-1.0), f"{pname}: must be >= 0"
 
 
