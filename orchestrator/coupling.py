@@ -31,6 +31,11 @@ from orchestrator.wiring import Wiring
 
 IterationCallback = Callable[[float, int, float, float], None]  # (t, iteration, residual norm, max ratio)
 
+# What a connected input holds at an accepted communication point (CouplingScheme.input_timing):
+SAME = "same"  # the source's output at the same point, bit for bit (a forward connection, sequential schemes)
+ITERATE = "iterate"  # the accepted coupling iterate of the source output (a cut connection, implicit scheme)
+PREVIOUS = "previous"  # the source's output at the previous point (explicit schemes, backward or parallel)
+
 
 @dataclass
 class StepReport:
@@ -52,6 +57,15 @@ class CouplingScheme(ABC):
         self.Y = np.zeros(wiring.n_outputs)
         self.inputs = {name: np.zeros(len(wiring.inputs[name])) for name in wiring.order}
         self.on_iteration: IterationCallback | None = None
+
+    forward_timing, backward_timing = SAME, PREVIOUS
+
+    def input_timing(self) -> dict[tuple[str, str], str]:
+        """(target instance, input) -> SAME, ITERATE or PREVIOUS: what the input set before the last
+        doStep holds relative to its source output, both seen at an accepted communication point."""
+        rank = {name: k for k, name in enumerate(self.wiring.order)}
+        return {(dst, inp): self.forward_timing if rank[src] < rank[dst] else self.backward_timing
+                for src, _, dst, inp in self.wiring.connections}
 
     def outputs_of(self, name: str, Y: np.ndarray | None = None) -> np.ndarray:
         Y = self.Y if Y is None else Y
@@ -77,6 +91,8 @@ class CouplingScheme(ABC):
 
 
 class Jacobi(CouplingScheme):
+    forward_timing = PREVIOUS
+
     def step(self, t, h):
         Y_new = self.Y.copy()
         for name in self.wiring.order:
@@ -94,6 +110,8 @@ class GaussSeidel(CouplingScheme):
 
 
 class Implicit(CouplingScheme):
+    backward_timing = ITERATE
+
     def __init__(self, slaves, wiring, config):
         super().__init__(slaves, wiring, config)
         missing = [name for name, s in slaves.items() if not s.can_get_set_state]

@@ -102,7 +102,8 @@ def default_log_path(scenario: Scenario) -> Path:
     return target / f"{scenario.name}_{stamp}.mcap"
 
 
-def _run_info(scenario: Scenario, slaves: dict[str, FmuSlave], wiring: Wiring, t0_ns: int) -> RunInfo:
+def _run_info(scenario: Scenario, slaves: dict[str, FmuSlave], wiring: Wiring, scheme: CouplingScheme,
+              t0_ns: int) -> RunInfo:
     instances = {}
     for name, s in slaves.items():
         md = s.model_description
@@ -115,7 +116,8 @@ def _run_info(scenario: Scenario, slaves: dict[str, FmuSlave], wiring: Wiring, t
     return RunInfo(scenario_name=scenario.name, scenario_file=str(scenario.file or ""), scenario_text=scenario.text,
                    t0_ns=t0_ns, start_ns=scenario.start_ns, stop_ns=scenario.stop_ns, step_ns=scenario.step_ns,
                    algorithm=scenario.coupling.algorithm, acceleration=scenario.coupling.acceleration,
-                   instances=instances, versions=_versions(), connections=list(wiring.connections))
+                   instances=instances, versions=_versions(), connections=list(wiring.connections),
+                   input_timing=scheme.input_timing(), log_every=scenario.log.every)
 
 
 def _initialize(slaves: dict[str, FmuSlave], wiring: Wiring, Y: np.ndarray) -> None:
@@ -172,7 +174,7 @@ def run_scenario(scenario: Scenario, observers: list[Observer] = ()) -> RunSumma
     try:
         wiring, scheme = (ready := prepare(scenario, slaves)).wiring, ready.scheme
         t0_ns = time.time_ns() // 1_000_000 * 1_000_000 if scenario.log.t0 == "wallclock" else 0
-        info = _run_info(scenario, slaves, wiring, t0_ns)
+        info = _run_info(scenario, slaves, wiring, scheme, t0_ns)
         for o in observers:
             o.on_start(info)
             started.append(o)

@@ -1,26 +1,40 @@
 """MCAP logging of a run for Foxglove, written with foxglove-sdk's writer.
 
 Conventions (docs/logging.md): log_time = publish_time = T0 + simulation time (ns), T0 in the
-``run`` metadata. Topics: ``/cosim/fmu/<instance>/inputs`` and ``.../outputs`` (flat JSON objects
-of numbers, field names sanitised from the FMI names, which are kept with units and descriptions
-in the JSON schema), ``/cosim/coupling`` (per accepted step), ``/cosim/coupling/iterations`` (every
-iteration), ``/cosim/log`` (foxglove.Log). Metadata ``run`` and ``fmu/<instance>``; attachments:
+``run`` metadata (0 by default, so a viewer shows simulation time). Each value is logged once,
+where it is produced, at every ``log.every``-th accepted step and at the initial and last points:
+
+- ``/cosim/fmu/<instance>/outputs``: one flat typed protobuf record per point with every output
+  (orchestrator.flat_record); field names are the FMI names sanitised, with the unit appended
+  (``wheel[1].Fz`` [N] -> ``wheel_1_Fz_N``).
+- ``/cosim/coupling``: per point, the step's iterations, convergence, final residual, relaxation, the
+  running count of non-converged steps, optionally the residual history of its iterations, and the
+  values the master set on inputs that are not a same-point copy of an output (implicit coupling:
+  the accepted iterate of each cut variable, once per source output).
+- ``/cosim/fmu/<instance>/inputs``: only for inputs whose timing the master did not state.
+- ``/cosim/log`` (foxglove.Log) and ``/cosim/log/history`` (JSON: every line so far, so that a
+  viewer shows the run's whole log after a seek).
+
+Metadata ``run``, ``fmu/<instance>``, ``fields/<topic>`` (field -> FMI name [unit] description) and
+``wiring`` (input -> its source and timing, from which every input can be rebuilt); attachments:
 the scenario file and each modelDescription.xml. Chunks are flushed every few hundred steps so a
 killed run leaves a readable file up to the last flush; close() finishes the file.
 """
 from __future__ import annotations
 
 import json
-import math
 import re
 import time
 from pathlib import Path
 
 import numpy as np
 
+from orchestrator.coupling import SAME, StepReport
+from orchestrator.flat_record import Field, FlatRecord
 from orchestrator.observers import Observer, PortInfo, RunInfo, RunSummary
 
 LEVELS = ("debug", "info", "warning", "error", "fatal")
+HISTORY_LINES = 1000  # /cosim/log/history keeps the first and the latest lines up to this many
 
 
 def sanitize(name: str) -> str:
@@ -28,21 +42,63 @@ def sanitize(name: str) -> str:
     return re.sub(r"_+", "_", re.sub(r"[^0-9A-Za-z]+", "_", name)).strip("_")
 
 
-def _schema(title: str, ports: list[PortInfo]):
-    import foxglove
-
-    props = {sanitize(p.name): {"type": "number", "description": f"{p.name} [{p.unit}] {p.description}".strip()}
-             for p in ports}
-    data = json.dumps({"title": title, "type": "object", "properties": props}).encode()
-    return foxglove.Schema(name=title, encoding="jsonschema", data=data)
+def unit_suffix(unit: str) -> str:
+    """'m/s' -> '_m_per_s', 'N' -> '_N', '' or '1' -> '' (dimensionless)."""
+    token = sanitize(unit.replace("/", "_per_")) if unit not in ("", "1") else ""
+    return f"_{token}" if token else ""
 
 
-def _json(keys: list[str], values: np.ndarray) -> bytes:
-    return json.dumps({k: (v if math.isfinite(v) else None) for k, v in zip(keys, values.tolist())}).encode()
+def field_names(ports: list[PortInfo]) -> list[str]:
+    """Unique protobuf field names of ports: sanitised FMI name plus unit (``wheel_1_Fz_N``)."""
+    out, seen = [], set()
+    for p in ports:
+        base = sanitize(p.name + unit_suffix(p.unit)) or "value"
+        base = base if not base[0].isdigit() else f"v_{base}"
+        name, k = base, 2
+        while name in seen:
+            name, k = f"{base}_{k}", k + 1
+        seen.add(name)
+        out.append(name)
+    return out
+
+
+def instance_topic(instance: str, kind: str) -> str:
+    return f"/cosim/fmu/{sanitize(instance).lower()}/{kind}"
+
+
+def _port_text(p: PortInfo) -> str:
+    return f"{p.name} [{p.unit}] {p.description}".strip()
+
+
+COUPLING_PORTS = [PortInfo("iterations", "coupling iterations in the step", "1", "Integer"),
+                  PortInfo("converged", "1 if the step converged", "1", "Boolean"),
+                  PortInfo("residual_norm", "2-norm of the last coupling residual (cut variables' units)", "", "Real"),
+                  PortInfo("residual_ratio", "largest |residual|/tolerance", "1", "Real"),
+                  PortInfo("relaxation", "last relaxation factor", "1", "Real"),
+                  PortInfo("nonconverged_steps", "steps accepted without convergence so far", "1", "Integer")]
+HISTORY_FIELDS = ("iteration_residual_norm", "iteration_residual_ratio")
+
+
+class _Topic:
+    """One flat-record channel: topic, record, the (instance, side, index) of each field's value."""
+
+    def __init__(self, ctx, topic: str, full_name: str, ports: list[PortInfo], repeated=()):
+        import foxglove
+
+        self.names = field_names(ports)
+        self.record = FlatRecord(full_name, [Field(n, p.type if p.type in ("Integer", "Boolean") else "Real")
+                                             for n, p in zip(self.names, ports)], repeated)
+        self.topic, self.ports = topic, ports
+        self.channel = foxglove.Channel(topic, schema=foxglove.Schema(name=full_name, encoding="protobuf",
+                                                                      data=self.record.schema_data()),
+                                        message_encoding="protobuf", context=ctx)
+
+    def field_metadata(self) -> dict[str, str]:
+        return {n: _port_text(p) for n, p in zip(self.names, self.ports)}
 
 
 class McapObserver(Observer):
-    """Writes every step, iteration, log line, the metadata and attachments to one MCAP file."""
+    """Writes every logged point, the coupling, log lines, the metadata and attachments to one MCAP file."""
 
     def __init__(self, path: Path, flush_every_steps: int = 500, iterations: bool = True):
         self.path = Path(path)
@@ -50,6 +106,9 @@ class McapObserver(Observer):
         self.log_iterations = iterations
         self._writer = None
         self._steps = 0
+        self._iterations: list[tuple[float, float]] = []
+        self._history: list[dict] = []
+        self._dropped_lines = 0
 
     @property
     def context(self):
@@ -64,31 +123,38 @@ class McapObserver(Observer):
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._ctx = foxglove.Context()
         self._writer = foxglove.open_mcap(str(self.path), allow_overwrite=True, context=self._ctx)
-        self.t0 = info.t0_ns
-        self._channels = {}
-        self._keys = {}
+        self.t0, self.every, self.stop_ns, self.step_ns = info.t0_ns, max(int(info.log_every), 1), info.stop_ns, info.step_ns
+        self._outputs = {name: _Topic(self._ctx, instance_topic(name, "outputs"),
+                                      f"railcosim.{sanitize(name)}.outputs", inst.outputs)
+                         for name, inst in info.instances.items()}
+        # inputs the master sets to a value no output carries at the same point: logged once per source
+        sources = {(dst, inp): (src, out) for src, out, dst, inp in info.connections}
+        coupled: dict[tuple[str, str], tuple[str, int]] = {}  # source output -> (target, input index) to read
+        untimed: dict[str, list[int]] = {}
         for name, inst in info.instances.items():
-            for kind, ports in (("inputs", inst.inputs), ("outputs", inst.outputs)):
-                topic = f"/cosim/fmu/{sanitize(name).lower()}/{kind}"
-                self._channels[(name, kind)] = foxglove.Channel(
-                    topic, schema=_schema(f"railcosim.{sanitize(name)}.{kind}", ports), message_encoding="json",
-                    context=self._ctx)
-                self._keys[(name, kind)] = [sanitize(p.name) for p in ports]
-        coupling_ports = [PortInfo("iterations", "coupling iterations in the step", "1"),
-                          PortInfo("converged", "1 if the step converged", "1"),
-                          PortInfo("residual_norm", "2-norm of the last coupling residual", "N"),
-                          PortInfo("residual_ratio", "largest |residual|/tolerance", "1"),
-                          PortInfo("relaxation", "last relaxation factor", "1")]
-        self._coupling = foxglove.Channel("/cosim/coupling", schema=_schema("railcosim.coupling", coupling_ports),
-                                          message_encoding="json", context=self._ctx)
-        iteration_ports = [PortInfo("step_time", "start of the macro step", "s"),
-                           PortInfo("iteration", "iteration number", "1"),
-                           PortInfo("residual_norm", "2-norm of the residual", "N"),
-                           PortInfo("residual_ratio", "largest |residual|/tolerance", "1")]
-        self._iterations = foxglove.Channel("/cosim/coupling/iterations",
-                                            schema=_schema("railcosim.coupling_iteration", iteration_ports),
-                                            message_encoding="json", context=self._ctx)
+            for k, p in enumerate(inst.inputs):
+                timing = info.input_timing.get((name, p.name))
+                if timing is None or (name, p.name) not in sources:
+                    untimed.setdefault(name, []).append(k)
+                elif timing != SAME:
+                    coupled.setdefault(sources[(name, p.name)], (name, k))
+        ports = {name: {p.name: p for p in inst.outputs} for name, inst in info.instances.items()}
+        value_ports = [PortInfo(f"{src}.{out}", f"value set on the inputs fed by {src}.{out} "
+                                f"({info.input_timing[(dst, info.instances[dst].inputs[k].name)]})",
+                                ports[src][out].unit if out in ports[src] else "", ports[src][out].type
+                                if out in ports[src] else "Real") for (src, out), (dst, k) in coupled.items()]
+        self._coupled = list(coupled.values())
+        self._coupling = _Topic(self._ctx, "/cosim/coupling", "railcosim.coupling", COUPLING_PORTS + value_ports,
+                                HISTORY_FIELDS if self.log_iterations else ())
+        self._inputs = {name: (_Topic(self._ctx, instance_topic(name, "inputs"), f"railcosim.{sanitize(name)}.inputs",
+                                      [info.instances[name].inputs[k] for k in idx]), np.array(idx))
+                        for name, idx in untimed.items()}
+        self._nonconverged = 0
+        self._coupling_values = np.zeros(len(COUPLING_PORTS) + len(self._coupled))
         self._log = LogChannel("/cosim/log", context=self._ctx)
+        self._history_channel = foxglove.Channel("/cosim/log/history", schema=foxglove.Schema(
+            name="railcosim.log_history", encoding="jsonschema", data=json.dumps(_HISTORY_SCHEMA).encode()),
+            message_encoding="json", context=self._ctx)
         self._write_metadata(info)
 
     def _write_metadata(self, info: RunInfo) -> None:
@@ -98,8 +164,13 @@ class McapObserver(Observer):
             "scenario": info.scenario_name, "scenario_file": info.scenario_file, "t0_ns": str(info.t0_ns),
             "start_time_s": f"{info.start_ns * 1e-9:.9g}", "stop_time_s": f"{info.stop_ns * 1e-9:.9g}",
             "step_s": f"{info.step_ns * 1e-9:.9g}", "algorithm": info.algorithm, "acceleration": info.acceleration,
+            "log_every_steps": str(self.every),
             **{f"version.{k}": v for k, v in info.versions.items()},
         })
+        w.write_metadata("wiring", {f"{dst}.{inp}": f"{src}.{out} {info.input_timing.get((dst, inp), 'untimed')}"
+                                    for src, out, dst, inp in info.connections})
+        for t in [*self._outputs.values(), self._coupling, *(t for t, _ in self._inputs.values())]:
+            w.write_metadata(f"fields{t.topic}", t.field_metadata())
         w.attach(log_time=info.t0_ns, create_time=now, name=Path(info.scenario_file).name or "scenario.toml",
                  media_type="application/toml", data=info.scenario_text.encode())
         for name, inst in info.instances.items():
@@ -109,24 +180,40 @@ class McapObserver(Observer):
             w.attach(log_time=info.t0_ns, create_time=now, name=f"{name}/modelDescription.xml",
                      media_type="application/xml", data=inst.model_description_xml)
 
+    def logs_step(self, t_ns: int, initial: bool) -> bool:
+        """Whether the point at t_ns is logged: the initial point, every ``every``-th step, the last one."""
+        return initial or self._steps % self.every == 0 or t_ns + self.step_ns > self.stop_ns
+
     def on_step(self, t_ns, values, report):
-        lt = self.t0 + t_ns
-        for name, (u, y) in values.items():
-            self._channels[(name, "inputs")].log(_json(self._keys[(name, "inputs")], u), log_time=lt)
-            self._channels[(name, "outputs")].log(_json(self._keys[(name, "outputs")], y), log_time=lt)
         if report is not None:
-            self._coupling.log(json.dumps({
-                "iterations": report.iterations, "converged": int(report.converged),
-                "residual_norm": report.residual_norm, "residual_ratio": report.residual_max_ratio,
-                "relaxation": report.relaxation}).encode(), log_time=lt)
-        self._steps += 1
-        if self._steps % self.flush_every_steps == 0:
+            self._steps += 1
+            self._nonconverged += not report.converged
+        if self.logs_step(t_ns, report is None):
+            lt = self.t0 + t_ns
+            for name, topic in self._outputs.items():
+                topic.channel.log(topic.record.encode(values[name][1]), log_time=lt)
+            for name, (topic, idx) in self._inputs.items():
+                topic.channel.log(topic.record.encode(values[name][0][idx]), log_time=lt)
+            self._write_coupling(lt, report, [values[dst][0][k] for dst, k in self._coupled])
+        self._iterations = []
+        if report is not None and self._steps % self.flush_every_steps == 0:
             self._writer.flush()
 
+    def _write_coupling(self, lt: int, report, coupled_values) -> None:
+        v = self._coupling_values
+        if report is None:  # the initial point: initialisation, no coupling step
+            v[:6] = (0, 1, 0.0, 0.0, 1.0, self._nonconverged)
+        else:
+            v[:6] = (report.iterations, report.converged, report.residual_norm, report.residual_max_ratio,
+                     report.relaxation, self._nonconverged)
+        v[6:] = coupled_values
+        history = ([np.array([n for n, _ in self._iterations]), np.array([r for _, r in self._iterations])]
+                   if self.log_iterations else [])
+        self._coupling.channel.log(self._coupling.record.encode(v, *history), log_time=lt)
+
     def on_iteration(self, t_ns, k, norm, ratio):
-        if self.log_iterations:
-            self._iterations.log(json.dumps({"step_time": t_ns * 1e-9, "iteration": k, "residual_norm": norm,
-                                             "residual_ratio": ratio}).encode(), log_time=self.t0 + t_ns)
+        self._iterations.append((norm, ratio))
+        self._iteration_step_ns = t_ns
 
     def on_log(self, t_ns, level, text):
         from foxglove.messages import Log, LogLevel, Timestamp
@@ -138,11 +225,43 @@ class McapObserver(Observer):
                "error": LogLevel.Error, "fatal": LogLevel.Fatal}[level]
         self._log.log(Log(timestamp=Timestamp(sec=lt // 1_000_000_000, nsec=lt % 1_000_000_000), level=lvl,
                           message=text, name="railcosim", file="", line=0), log_time=lt)
+        self._history.append({"time_s": round(t_ns * 1e-9, 9), "level": level, "text": text})
+        if len(self._history) > HISTORY_LINES:  # keep the first lines (the start) and the latest ones
+            del self._history[HISTORY_LINES // 10]
+            self._dropped_lines += 1
+        self._history_channel.log(json.dumps({"lines": self._history, "lines_left_out": self._dropped_lines}).encode(),
+                                  log_time=lt)
 
     def on_end(self, summary: RunSummary) -> None:
         summary.log_path = str(self.path)
 
+    def _write_failed_step(self) -> None:
+        """The iterations of a step that was not accepted (the run failed in it), as a last coupling record."""
+        if self._writer is None or not self._iterations:
+            return
+        n, (norm, ratio) = len(self._iterations), self._iterations[-1]
+        report = StepReport(iterations=n, converged=False, residual_norm=norm, residual_max_ratio=ratio,
+                            relaxation=float("nan"))
+        self._nonconverged += 1
+        self._write_coupling(self.t0 + self._iteration_step_ns + self.step_ns, report,
+                             [float("nan")] * len(self._coupled))
+        self._iterations = []
+
     def close(self) -> None:
+        self._write_failed_step()
         writer, self._writer = self._writer, None
         if writer is not None:
             writer.close()
+
+
+_HISTORY_SCHEMA = {
+    "title": "railcosim.log_history", "type": "object",
+    "properties": {
+        "lines": {"type": "array", "description": "every log line of the run so far",
+                  "items": {"type": "object", "properties": {
+                      "time_s": {"type": "number", "description": "simulation time [s]"},
+                      "level": {"type": "string", "enum": list(LEVELS)},
+                      "text": {"type": "string"}}}},
+        "lines_left_out": {"type": "integer", "description": "lines dropped between the first and the latest"},
+    },
+}

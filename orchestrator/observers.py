@@ -54,6 +54,10 @@ class RunInfo:
     instances: dict[str, InstanceInfo]
     versions: dict[str, str]
     connections: list[tuple[str, str, str, str]] = field(default_factory=list)  # (source, output, target, input)
+    # (target, input) -> orchestrator.coupling SAME | ITERATE | PREVIOUS: how the input set relates to its
+    # source output at a communication point, so that a log need not repeat inputs that copy an output
+    input_timing: dict[tuple[str, str], str] = field(default_factory=dict)
+    log_every: int = 1  # observers that write a log sample every log_every-th accepted step (log.every)
 
 
 @dataclass

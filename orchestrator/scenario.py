@@ -26,7 +26,7 @@ SECTIONS = {"simulation", "coupling", "fmus", "connections", "log"}
 SIMULATION_KEYS = {"start_time", "stop_time", "step"}
 FMU_KEYS = {"fmu", "parameters"}
 CONNECTION_KEYS = {"from", "to", "tolerance"}
-LOG_KEYS = {"enabled", "path", "t0", "iterations", "flush_every_steps"}
+LOG_KEYS = {"enabled", "path", "t0", "iterations", "flush_every_steps", "every"}
 COUPLING_DEFAULTS: dict[str, Any] = {
     "algorithm": "implicit", "acceleration": "iqn-ils", "relaxation": 0.5, "nominal_tol": 1e-5, "abs_tol": None,
     "rel_tol": 1e-6,
@@ -74,9 +74,10 @@ class CouplingConfig:
 class LogConfig:
     enabled: bool = True
     path: Path | None = None
-    t0: str = "wallclock"
+    t0: str = "zero"  # log_time = T0 + simulation time: "zero" shows simulation time in a viewer
     iterations: bool = True
     flush_every_steps: int = 500
+    every: int = 1  # log every N-th accepted step (and the initial and last points)
 
 
 @dataclass
@@ -282,7 +283,7 @@ def parse_scenario(data: dict, file: Path, text: str = "") -> Scenario:
     log = LogConfig()
     log.enabled = bool(log_data.get("enabled", True))
     log.iterations = bool(log_data.get("iterations", True))
-    log.t0 = log_data.get("t0", "wallclock")
+    log.t0 = log_data.get("t0", "zero")
     if log.t0 not in T0_MODES:
         problems.append(f"{where}: log.t0 = {log.t0!r} is not one of {', '.join(T0_MODES)}")
     flush = log_data.get("flush_every_steps", 500)
@@ -290,6 +291,11 @@ def parse_scenario(data: dict, file: Path, text: str = "") -> Scenario:
         problems.append(f"{where}: log.flush_every_steps must be a whole number >= 1, got {flush!r}")
     else:
         log.flush_every_steps = flush
+    every = log_data.get("every", 1)
+    if isinstance(every, bool) or not isinstance(every, int) or every < 1:
+        problems.append(f"{where}: log.every must be a whole number of steps >= 1, got {every!r}")
+    else:
+        log.every = every
     if "path" in log_data:
         p = Path(log_data["path"])
         log.path = p if p.is_absolute() else Path.cwd() / p
