@@ -8,7 +8,7 @@ where it is produced, at every ``log.every``-th accepted step and at the initial
   (orchestrator.flat_record); field names are the FMI names sanitised, with the unit appended
   (``wheel[1].Fz`` [N] -> ``wheel_1_Fz_N``).
 - ``/cosim/coupling``: per point, the step's iterations, convergence, final residual, relaxation, the
-  running count of non-converged steps, optionally the residual history of its iterations, and the
+  running count of non-converged steps, optionally the residuals of its earlier iterations, and the
   values the master set on inputs that are not a same-point copy of an output (implicit coupling:
   the accepted iterate of each cut variable, once per source output).
 - ``/cosim/fmu/<instance>/inputs``: only for inputs whose timing the master did not state.
@@ -76,7 +76,7 @@ COUPLING_PORTS = [PortInfo("iterations", "coupling iterations in the step", "1",
                   PortInfo("residual_ratio", "largest |residual|/tolerance", "1", "Real"),
                   PortInfo("relaxation", "last relaxation factor", "1", "Real"),
                   PortInfo("nonconverged_steps", "steps accepted without convergence so far", "1", "Integer")]
-HISTORY_FIELDS = ("iteration_residual_norm", "iteration_residual_ratio")
+HISTORY_FIELDS = ("earlier_residual_norm", "earlier_residual_ratio")  # the step's iterations before the last
 
 
 class _Topic:
@@ -180,6 +180,10 @@ class McapObserver(Observer):
             w.attach(log_time=info.t0_ns, create_time=now, name=f"{name}/modelDescription.xml",
                      media_type="application/xml", data=inst.model_description_xml)
 
+    def write_metadata(self, name: str, data: dict[str, str]) -> None:
+        """A metadata record from another observer writing into this file (e.g. its fields/<topic> texts)."""
+        self._writer.write_metadata(name, data)
+
     def logs_step(self, t_ns: int, initial: bool) -> bool:
         """Whether the point at t_ns is logged: the initial point, every ``every``-th step, the last one."""
         return initial or self._steps % self.every == 0 or t_ns + self.step_ns > self.stop_ns
@@ -207,8 +211,8 @@ class McapObserver(Observer):
             v[:6] = (report.iterations, report.converged, report.residual_norm, report.residual_max_ratio,
                      report.relaxation, self._nonconverged)
         v[6:] = coupled_values
-        history = ([np.array([n for n, _ in self._iterations]), np.array([r for _, r in self._iterations])]
-                   if self.log_iterations else [])
+        earlier = self._iterations[:-1]  # the last iteration's residual is residual_norm / residual_ratio
+        history = [np.array([n for n, _ in earlier]), np.array([r for _, r in earlier])] if self.log_iterations else []
         self._coupling.channel.log(self._coupling.record.encode(v, *history), log_time=lt)
 
     def on_iteration(self, t_ns, k, norm, ratio):

@@ -1,8 +1,11 @@
 """The Foxglove layout shipped with railcosim (railway/foxglove_layout.json, package data).
 
-Panels: a 3D view of /scene/track and /scene/bogie following the ``bogie`` frame (railway.scene),
-the four wheel-rail normal forces, the wheel and rail heights under the right wheels, the coupling
-diagnostics (/cosim/coupling: iterations, residual/tolerance, converged) and the run log (/cosim/log).
+Panels: a 3D view of /scene/track, /scene/vehicle and /scene/contact following the ``bogie`` frame
+(railway.scene; frame axes hidden), the four wheel-rail normal forces (N, rounded to 1 N in the
+legend), wheel 1 over the dip (heights of wheel and rail from the static equilibrium, dip depth and
+penetration change, in um, from /railway/display), the coupling per step (iterations,
+residual/tolerance, steps not converged so far) and a table of the whole run log (/cosim/log/history).
+Every series' label carries its unit.
 The file is in the format Foxglove's "Import from file..." reads (``configById`` + ``layout`` mosaic tree,
 as exported by the app). :func:`layout_signals` lists every ``/topic.field`` the plots read, so a test
 checks them against a real log.
@@ -10,6 +13,7 @@ checks them against a real log.
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 LAYOUT_FILE = "foxglove_layout.json"
@@ -57,7 +61,8 @@ def layout_signals(doc: dict | None = None) -> list[tuple[str, str]]:
     for pid, cfg in doc["configById"].items():
         if pid.startswith("Plot!"):
             for path in cfg["paths"]:
-                topic, field = path["value"].rsplit(".", 1)
+                value = re.sub(r"\.@\w+$", "", path["value"])  # a math modifier such as .@round
+                topic, field = value.rsplit(".", 1)
                 out.append((topic, field))
     return out
 
@@ -71,6 +76,8 @@ def layout_topics(doc: dict | None = None) -> set[str]:
             topics |= set(cfg.get("topics", {}))
         if pid.startswith("RosOut!"):
             topics.add(cfg["topicToRender"])
+        if pid.startswith("Table!"):
+            topics.add(cfg["topicPath"].split(".", 1)[0])
     return topics
 
 

@@ -1,24 +1,34 @@
-"""3D scene of a run for Foxglove's 3D panel, written into the McapObserver's MCAP file.
+"""3D scene and readout of a run for Foxglove, written into the McapObserver's MCAP file.
 
 Topics (docs/logging.md conventions: log_time = publish_time = T0 + simulation time, and every
 ``timestamp`` field carries the same instant):
 
-- ``/scene/track`` (foxglove.SceneUpdate, one message at the initial point): rails, sleepers and a
-  red marker over the rail irregularity (the crack) with a text label, in frame ``world``.
+- ``/scene/track`` (foxglove.SceneUpdate, once, at the initial point): rails, sleepers, a ground grid
+  under the whole travelled track, and a red marker over each rail irregularity (the crack) with a
+  label above the scene, in frame ``world``.
+- ``/scene/vehicle`` (foxglove.SceneUpdate, once): the bogie frame and the wheelsets (semi-transparent,
+  so that the force arrows show through), frame-locked to their TF frames, and a legend above the
+  bogie that explains the arrows' scale and colours.
 - ``/tf`` (foxglove.FrameTransforms, every ``every_s`` of simulated time): ``world`` -> ``bogie``,
-  ``world`` -> ``wheelset_1``, ``world`` -> ``wheelset_2``. Wheelsets translate with the wheel
-  positions, bounce and roll with their contact-point heights and spin at v/r about their axles.
-- ``/scene/bogie`` (foxglove.SceneUpdate, same instants): the bogie frame and wheelsets (frame-locked
-  to their TF frames) and one contact-force arrow per wheel in ``world``, pointing up from the
-  rail top, its length proportional to the force (``arrow_m_per_N``), its colour blue below the static
-  load, grey at it, red above.
+  ``world`` -> ``wheelset_k``. Wheelsets translate with the wheel positions, bounce and roll with
+  their contact-point heights and spin at v/r about their axles.
+- ``/scene/contact`` (foxglove.SceneUpdate, same instants, frame ``world``): under each wheel a short
+  piece of rail head at the rail's height, and the contact-force arrow drawn up from it: length
+  ``arrow_static_m`` at the wheel's static load plus ``arrow_m_per_N`` per newton of change (so
+  +-10 kN is +-0.3 m), red above the static load, grey at it, blue below.
+- ``/railway/display`` (flat protobuf record, every ``display_every_s``, 0.5 ms by default): heights
+  in the unit an engineer reads them in, rounded to 1 nm: ``wheel_<i>_height_um`` and
+  ``rail_<i>_height_um``, both from the initial static equilibrium (positive downward), so that the
+  dip shows between them; ``wheel_<i>_penetration_change_um`` and ``wheel_<i>_dip_um`` (the rail
+  irregularity under the wheel). A display topic: the full-rate signals are in /cosim/fmu/*.
 
-Scene axes (Foxglove/ROS): x along the track (m, the models' x), y to the left, z up. Wheel 1, 3
-(right) at y = -half gauge, 2, 4 (left) at +half gauge. The models' vertical displacements are tens of
-micrometres, so heights are drawn magnified by ``vertical_scale`` (default 1000: 10 µm -> 1 cm); the
-factor is in each entity's metadata and in the label over the crack. The frame pose is the mean of
-the two wheelset poses (bounce, pitch from their height difference, roll): the vehicle FMU outputs
-only contact-point kinematics, so the primary suspension deflection is not drawn.
+Scene axes (Foxglove/ROS): x along the track (m, the models' x), y to the left, z up. Odd wheels
+(right) at y = -half gauge, even ones (left) at +half gauge. Heights are tens of micrometres, so they
+are drawn magnified by ``vertical_scale`` (default 1000: 10 um -> 1 cm), measured from the initial
+static equilibrium for the wheels and the rails alike, so that a wheel sits on its rail head; the
+factor is in each entity's metadata and in the labels. The bogie pose is the mean of the wheelset
+poses (bounce, pitch, roll): the vehicle FMU outputs only contact-point kinematics, so the primary
+suspension deflection is not drawn.
 
 Use: ``mcap = McapObserver(path); observers = [mcap, SceneObserver(mcap, scenario)]`` (after the MCAP
 observer, whose context must exist when this observer starts). Ports are found by their FMI names:
@@ -33,6 +43,26 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from foxglove.messages import (
+    ArrowPrimitive,
+    Color,
+    CubePrimitive,
+    CylinderPrimitive,
+    Duration,
+    FrameTransform,
+    FrameTransforms,
+    KeyValuePair,
+    LinePrimitive,
+    LinePrimitiveLineType,
+    Point3,
+    Pose,
+    Quaternion,
+    SceneEntity,
+    SceneUpdate,
+    TextPrimitive,
+    Timestamp,
+    Vector3,
+)
 
 from orchestrator.observers import Observer, RunInfo
 
@@ -120,16 +150,12 @@ def geometry_from_scenario(scenario) -> SceneGeometry:
     return g
 
 
-def _timestamp(lt: int):
-    from foxglove.messages import Timestamp
-
+def _timestamp(lt: int) -> Timestamp:
     return Timestamp(sec=lt // 1_000_000_000, nsec=lt % 1_000_000_000)
 
 
-def _quat(roll: float = 0.0, pitch: float = 0.0, yaw: float = 0.0):
+def _quat(roll: float = 0.0, pitch: float = 0.0, yaw: float = 0.0) -> Quaternion:
     """Quaternion of intrinsic z-y'-x'' (yaw, pitch, roll) rotations."""
-    from foxglove.messages import Quaternion
-
     cr, sr = math.cos(roll / 2), math.sin(roll / 2)
     cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
     cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
@@ -137,42 +163,38 @@ def _quat(roll: float = 0.0, pitch: float = 0.0, yaw: float = 0.0):
                       z=cr * cp * sy - sr * sp * cy, w=cr * cp * cy + sr * sp * sy)
 
 
-def _pose(x: float, y: float, z: float, roll: float = 0.0, pitch: float = 0.0, yaw: float = 0.0):
-    from foxglove.messages import Pose, Vector3
-
+def _pose(x: float, y: float, z: float, roll: float = 0.0, pitch: float = 0.0, yaw: float = 0.0) -> Pose:
     return Pose(position=Vector3(x=x, y=y, z=z), orientation=_quat(roll, pitch, yaw))
 
 
-def _color(r: float, g: float, b: float, a: float = 1.0):
-    from foxglove.messages import Color
-
+def _color(r: float, g: float, b: float, a: float = 1.0) -> Color:
     return Color(r=r, g=g, b=b, a=a)
 
 
-def _cube(x, y, z, sx, sy, sz, color, roll=0.0, pitch=0.0):
-    from foxglove.messages import CubePrimitive, Vector3
-
+def _cube(x, y, z, sx, sy, sz, color, roll=0.0, pitch=0.0) -> CubePrimitive:
     return CubePrimitive(pose=_pose(x, y, z, roll, pitch), size=Vector3(x=sx, y=sy, z=sz), color=color)
 
 
-def _cylinder_y(x, y, z, diameter, length, color):
+def _cylinder_y(x, y, z, diameter, length, color) -> CylinderPrimitive:
     """A cylinder whose axis is the y axis (the flat faces of Foxglove's cylinder are normal to its z)."""
-    from foxglove.messages import CylinderPrimitive, Vector3
-
     return CylinderPrimitive(pose=_pose(x, y, z, roll=math.pi / 2), size=Vector3(x=diameter, y=diameter, z=length),
                              bottom_scale=1.0, top_scale=1.0, color=color)
 
 
-def _text(x, y, z, text, size=0.08):
-    from foxglove.messages import TextPrimitive
-
-    return TextPrimitive(pose=_pose(x, y, z), billboard=True, font_size=size, scale_invariant=False,
+def _text(x, y, z, text, pixels=15.0) -> TextPrimitive:
+    """A label that faces the camera at a fixed size on screen, so it is readable at any zoom."""
+    return TextPrimitive(pose=_pose(x, y, z), billboard=True, font_size=pixels, scale_invariant=True,
                          color=_color(1, 1, 1), text=text)
 
 
-def _entity(lt: int, frame_id: str, entity_id: str, frame_locked: bool, metadata: dict[str, str], **primitives):
-    from foxglove.messages import Duration, KeyValuePair, SceneEntity
+def _lines(points: list[tuple[float, float, float]], color, thickness=1.0) -> LinePrimitive:
+    """Segments between consecutive pairs of points, ``thickness`` in screen pixels."""
+    return LinePrimitive(type=LinePrimitiveLineType.LineList, pose=_pose(0.0, 0.0, 0.0), thickness=thickness,
+                         scale_invariant=True, points=[Point3(x=x, y=y, z=z) for x, y, z in points], color=color,
+                         colors=[], indices=[])
 
+
+def _entity(lt: int, frame_id: str, entity_id: str, frame_locked: bool, metadata: dict[str, str], **primitives):
     lists = {k: list(primitives.get(k, [])) for k in
              ("arrows", "cubes", "spheres", "cylinders", "lines", "triangles", "texts", "models")}
     return SceneEntity(timestamp=_timestamp(lt), frame_id=frame_id, id=entity_id, lifetime=Duration(sec=0, nsec=0),
@@ -180,47 +202,89 @@ def _entity(lt: int, frame_id: str, entity_id: str, frame_locked: bool, metadata
                        metadata=[KeyValuePair(key=k, value=v) for k, v in metadata.items()], **lists)
 
 
-def _find(info: RunInfo, *ports: str) -> tuple[str, list[int]] | None:
-    """(instance, output indices of ``port.format(i)`` for i = 1..4) of the first instance with all ports."""
+def wheel_count(info: RunInfo) -> int:
+    """Number of wheels of the run: consecutive ``wheel[i].x`` outputs of some instance, i = 1, 2, ..."""
+    best = 0
+    for inst in info.instances.values():
+        names = {p.name for p in inst.outputs}
+        n = 0
+        while f"wheel[{n + 1}].x" in names:
+            n += 1
+        best = max(best, n)
+    return best or N_WHEELS
+
+
+def _find(info: RunInfo, n_wheels: int, *ports: str) -> tuple[str, list[int]] | None:
+    """(instance, output indices of ``port.format(i=i)`` for each port, i = 1..n) of the first instance with all."""
     for name, inst in info.instances.items():
         names = [p.name for p in inst.outputs]
-        wanted = [port.format(i=i) for port in ports for i in range(1, N_WHEELS + 1)]
+        wanted = [port.format(i=i) for port in ports for i in range(1, n_wheels + 1)]
         if all(w in names for w in wanted):
             return name, [names.index(w) for w in wanted]
     return None
 
 
-class SceneObserver(Observer):
-    """Writes /scene/track once and /tf, /scene/bogie every ``every_s`` of simulated time (see module doc)."""
+DISPLAY_QUANTITIES = (("wheel_{i}_height_um", "wheel {i} contact-point height from the static equilibrium [um], downward"),
+                      ("rail_{i}_height_um", "rail height under wheel {i} from the initial static equilibrium [um], "
+                                             "downward"),
+                      ("wheel_{i}_penetration_change_um", "contact penetration of wheel {i} minus its initial value [um]"),
+                      ("wheel_{i}_dip_um", "rail irregularity depth under wheel {i} [um], a dip positive"))
 
-    def __init__(self, mcap_observer, scenario=None, every_s: float = 1e-3, vertical_scale: float = 1000.0,
-                 arrow_m_per_N: float = 0.6 / 115e3, geometry: SceneGeometry | None = None):
+
+class SceneObserver(Observer):
+    """Writes /scene/track and /scene/vehicle once, /tf and /scene/contact every ``every_s`` and
+    /railway/display every ``display_every_s`` of simulated time (at logged steps; see the module doc)."""
+
+    def __init__(self, mcap_observer, scenario=None, every_s: float = 1e-3, display_every_s: float = 5e-4,
+                 vertical_scale: float = 1000.0,
+                 arrow_static_m: float = 0.35, arrow_m_per_N: float = 0.3 / 10e3,
+                 geometry: SceneGeometry | None = None):
         self.mcap = mcap_observer
         self.geometry = geometry or (geometry_from_scenario(scenario) if scenario is not None else SceneGeometry())
-        self.every_ns = max(int(round(every_s * 1e9)), 1)
+        self.every_ns = max(round(every_s * 1e9), 1)
         self.vertical_scale = float(vertical_scale)
+        self.arrow_static_m = float(arrow_static_m)
         self.arrow_m_per_N = float(arrow_m_per_N)
-        self._next_ns = None
+        self.display_every_ns = max(round(display_every_s * 1e9), 1)
+        self._next_ns = self._next_display_ns = None
         self._active = False
         self.messages_written = 0
 
     # -- events -------------------------------------------------------------------------------------
     def on_start(self, info: RunInfo) -> None:
+        import foxglove
         from foxglove.channels import FrameTransformsChannel, SceneUpdateChannel
+
+        from orchestrator.flat_record import Field, FlatRecord
 
         ctx = self.mcap.context
         if ctx is None:
             raise RuntimeError("SceneObserver must come after its McapObserver in the observer list")
         self.t0 = info.t0_ns
+        self.n = n = wheel_count(info)
         self._track = SceneUpdateChannel("/scene/track", context=ctx)
+        self._vehicle_scene = SceneUpdateChannel("/scene/vehicle", context=ctx)
         self._tf = FrameTransformsChannel("/tf", context=ctx)
-        self._bogie = SceneUpdateChannel("/scene/bogie", context=ctx)
-        self._vehicle = _find(info, "wheel[{i}].x", "wheel[{i}].z")
-        self._contact = _find(info, "wheel[{i}].Fz")
-        self._rail = _find(info, "rail[{i}].z")
-        self._static = _find(info, "wheel[{i}].Fz_static")
+        self._contact_scene = SceneUpdateChannel("/scene/contact", context=ctx)
+        self._vehicle = _find(info, n, "wheel[{i}].x", "wheel[{i}].z")
+        self._contact = _find(info, n, "wheel[{i}].Fz")
+        self._rail = _find(info, n, "rail[{i}].z")
+        self._static = _find(info, n, "wheel[{i}].Fz_static")
+        self._penetration = _find(info, n, "wheel[{i}].penetration")
+        self._dip = _find(info, n, "wheel[{i}].irregularity")
+        self.display_fields = [q.format(i=i) for q, _ in DISPLAY_QUANTITIES for i in range(1, n + 1)]
+        self._display = FlatRecord("railway.display", [Field(f) for f in self.display_fields])
+        self._display_channel = foxglove.Channel("/railway/display", schema=foxglove.Schema(
+            name="railway.display", encoding="protobuf", data=self._display.schema_data()),
+            message_encoding="protobuf", context=ctx)
+        self.mcap.write_metadata("fields/railway/display", {q.format(i=i): d.format(i=i) for q, d in DISPLAY_QUANTITIES
+                                                            for i in range(1, n + 1)})
+        self._initial = None
         self._active = True
         self._track_written = False
+
+    def _outputs(self, values, found, default):
+        return values[found[0]][1][found[1]] if found else default
 
     def on_step(self, t_ns, values, report):
         if not self._active:
@@ -228,22 +292,33 @@ class SceneObserver(Observer):
         lt = self.t0 + t_ns
         if not self._track_written:
             self._track.log(self.track_scene(lt), log_time=lt)
+            self._vehicle_scene.log(self.vehicle_scene(lt), log_time=lt)
             self._track_written = True
-            self.messages_written += 1
+            self.messages_written += 2
         if self._vehicle is None:
             return
+        n = self.n
+        name, idx = self._vehicle
+        y = values[name][1]
+        x, z = y[idx[:n]], y[idx[n:]]
+        nan = np.full(n, np.nan)
+        F = self._outputs(values, self._contact, nan)
+        rail_z = self._outputs(values, self._rail, np.zeros(n))
+        penetration = self._outputs(values, self._penetration, nan)
+        if self._initial is None:
+            self._initial = (rail_z.copy(), penetration.copy())
+        rail_h = rail_z - self._initial[0]
+        if self.mcap.logs_step(t_ns, report is None) and (self._next_display_ns is None or t_ns >= self._next_display_ns):
+            self._next_display_ns = t_ns + self.display_every_ns
+            display = np.concatenate([z * 1e6, rail_h * 1e6, (penetration - self._initial[1]) * 1e6,
+                                      self._outputs(values, self._dip, nan) * 1e6])
+            self._display_channel.log(self._display.encode(np.round(display, 3)), log_time=lt)
         if self._next_ns is not None and t_ns < self._next_ns:
             return
         self._next_ns = t_ns + self.every_ns
-        name, idx = self._vehicle
-        y = values[name][1]
-        x, z = y[idx[:N_WHEELS]], y[idx[N_WHEELS:]]
-        F = values[self._contact[0]][1][self._contact[1]] if self._contact else None
-        rail_z = values[self._rail[0]][1][self._rail[1]] if self._rail else np.zeros(N_WHEELS)
-        F_static = (values[self._static[0]][1][self._static[1]] if self._static
-                    else np.full(N_WHEELS, self.geometry.static_load_N))
+        F_static = self._outputs(values, self._static, np.full(n, self.geometry.static_load_N))
         self._tf.log(self.transforms(lt, x, z), log_time=lt)
-        self._bogie.log(self.bogie_scene(lt, x, rail_z, F, F_static), log_time=lt)
+        self._contact_scene.log(self.contact_scene(lt, x, rail_h, F, F_static), log_time=lt)
         self.messages_written += 2
 
     def close(self) -> None:
@@ -251,13 +326,12 @@ class SceneObserver(Observer):
 
     # -- messages -----------------------------------------------------------------------------------
     def _meta(self) -> dict[str, str]:
-        return {"vertical_scale": f"{self.vertical_scale:g}", "arrow_m_per_N": f"{self.arrow_m_per_N:.6g}",
-                "axes": "x along track, y left, z up; heights magnified by vertical_scale"}
+        return {"vertical_scale": f"{self.vertical_scale:g}", "arrow_static_m": f"{self.arrow_static_m:g}",
+                "arrow_m_per_N": f"{self.arrow_m_per_N:.6g}",
+                "axes": "x along track, y left, z up; heights from the static equilibrium, magnified by vertical_scale"}
 
-    def track_scene(self, lt: int):
-        """The static scene: two rails, the sleepers, the crack marker(s)."""
-        from foxglove.messages import SceneUpdate
-
+    def track_scene(self, lt: int) -> SceneUpdate:
+        """The static scene: two rails, the sleepers, a ground grid, the crack marker(s) and labels."""
         g = self.geometry
         length = g.x_max_m - g.x_min_m
         xc = 0.5 * (g.x_min_m + g.x_max_m)
@@ -271,60 +345,43 @@ class SceneObserver(Observer):
         sx, sy, sz = SLEEPER_SIZE_M
         sleepers = [_cube(g.first_sleeper_x_m + n * g.sleeper_spacing_m, 0.0, -RAIL_HEIGHT_M - sz / 2, sx, sy, sz, concrete)
                     for n in range(n0, n1 + 1)]
+        ground = -RAIL_HEIGHT_M - sz - 0.01
+        xs = np.arange(math.floor(g.x_min_m), math.ceil(g.x_max_m) + 1.0)[:5001]
+        ys = np.arange(-2.0, 2.01, 0.5)
+        grid = [p for y in ys for p in ((xs[0], y, ground), (xs[-1], y, ground))]
+        grid += [p for x in xs for p in ((x, ys[0], ground), (x, ys[-1], ground))]
         entities = [_entity(lt, "world", "rails", False, self._meta(), cubes=rails),
-                    _entity(lt, "world", "sleepers", False, {"spacing_m": f"{g.sleeper_spacing_m:g}"}, cubes=sleepers)]
+                    _entity(lt, "world", "sleepers", False, {"spacing_m": f"{g.sleeper_spacing_m:g}"}, cubes=sleepers),
+                    _entity(lt, "world", "ground_grid", False, {"spacing_m": "1 along x, 0.5 across"},
+                            lines=[_lines(grid, _color(0.14, 0.56, 1.0, 0.35))])]
         for k, (rail, x0, x1, label) in enumerate(g.crack_regions):
             y = (-1 if rail == "right" else 1) * g.half_gauge_m
             w = max(x1 - x0, 0.01)
-            marker = _cube(0.5 * (x0 + x1), y, 0.004, w, RAIL_HEAD_WIDTH_M * 1.3, 0.01, _color(1.0, 0.1, 0.1, 0.9))
-            text = _text(0.5 * (x0 + x1), y, 0.35, f"crack ({label}); heights x{self.vertical_scale:g}")
+            xm = 0.5 * (x0 + x1)
+            marker = _cube(xm, y, 0.004, w, RAIL_HEAD_WIDTH_M * 1.3, 0.01, _color(1.0, 0.1, 0.1, 0.9))
+            text = _text(xm, y, CRACK_LABEL_HEIGHT_M, f"crack at x = {xm:.2f} m: {label}")
+            leader = _lines([(xm, y, 0.01), (xm, y, CRACK_LABEL_HEIGHT_M - 0.05)], _color(1.0, 0.1, 0.1, 0.9), 2.0)
             entities.append(_entity(lt, "world", f"crack_{k}", False,
                                     {"rail": rail, "x_start_m": f"{x0:.6g}", "x_end_m": f"{x1:.6g}", "label": label},
-                                    cubes=[marker], texts=[text]))
+                                    cubes=[marker], texts=[text], lines=[leader]))
         return SceneUpdate(deletions=[], entities=entities)
 
-    def _wheelset_pose(self, x: np.ndarray, z: np.ndarray, k: int) -> tuple[float, float, float, float]:
-        """(x, z up in the scene, roll, spin) of wheelset k = 0, 1 from its right/left contact points."""
-        g = self.geometry
-        right, left = 2 * k, 2 * k + 1
-        zc = -0.5 * (z[right] + z[left]) * self.vertical_scale  # model z is positive downward
-        # right side lower (z_right > z_left, downward) is a rotation about +x by +angle in the scene
-        roll = math.atan2((z[right] - z[left]) * self.vertical_scale, 2 * g.half_gauge_m)
-        xw = 0.5 * (x[right] + x[left])
-        return xw, g.wheel_radius_m + zc, roll, xw / g.wheel_radius_m
-
-    def transforms(self, lt: int, x: np.ndarray, z: np.ndarray):
-        """world -> wheelset_1, wheelset_2 (translation, roll, spin) and world -> bogie (mean pose)."""
-        from foxglove.messages import FrameTransform, FrameTransforms, Vector3
-
-        ts = _timestamp(lt)
-        out = []
-        poses = [self._wheelset_pose(x, z, k) for k in (0, 1)]
-        for k, (xw, zw, roll, spin) in enumerate(poses):
-            out.append(FrameTransform(timestamp=ts, parent_frame_id="world", child_frame_id=f"wheelset_{k + 1}",
-                                      translation=Vector3(x=xw, y=0.0, z=zw), rotation=_quat(roll=roll, pitch=spin)))
-        (x1, z1, r1, _), (x2, z2, r2, _) = poses
-        # pitch about +y: the leading (wheelset 1, larger x) end lower means a positive rotation about +y
-        pitch = math.atan2(z2 - z1, x1 - x2)
-        out.append(FrameTransform(timestamp=ts, parent_frame_id="world", child_frame_id="bogie",
-                                  translation=Vector3(x=0.5 * (x1 + x2), y=0.0, z=0.5 * (z1 + z2) + 0.25),
-                                  rotation=_quat(roll=0.5 * (r1 + r2), pitch=pitch)))
-        return FrameTransforms(transforms=out)
-
-    def bogie_scene(self, lt: int, x: np.ndarray, rail_z: np.ndarray, F: np.ndarray | None, F_static: np.ndarray):
-        """Frame and wheelsets (frame-locked) and the contact-force arrows (world)."""
-        from foxglove.messages import ArrowPrimitive, SceneUpdate
-
+    def vehicle_scene(self, lt: int) -> SceneUpdate:
+        """Bogie frame and wheelsets, frame-locked to their TF frames, and the legend over the bogie."""
         g = self.geometry
         meta = self._meta()
-        frame_color = _color(0.2, 0.35, 0.6, 0.85)
+        frame_color = _color(0.2, 0.35, 0.6, 0.6)
         frame = _entity(lt, "bogie", "bogie_frame", True, meta, cubes=[
             _cube(0.0, side * g.half_gauge_m, 0.0, g.wheelbase_m + 0.9, 0.16, 0.3, frame_color) for side in (-1, 1)
         ] + [_cube(0.0, 0.0, 0.0, 0.3, 2 * g.half_gauge_m, 0.25, frame_color)])
-        entities = [frame]
-        wheel_color, axle_color, mark_color = _color(0.3, 0.3, 0.32), _color(0.5, 0.5, 0.52), _color(1.0, 0.85, 0.1)
+        legend = (f"contact force arrows: {self.arrow_static_m:g} m = static load "
+                  f"{g.static_load_N * 1e-3:.0f} kN, +-{self.arrow_m_per_N * 10e3:.2g} m per +-10 kN; "
+                  f"red above, blue below the static load. Heights x{self.vertical_scale:g} "
+                  "from the static equilibrium")
+        entities = [frame, _entity(lt, "bogie", "legend", True, meta, texts=[_text(0.0, 0.0, 0.9, legend, 13.0)])]
+        wheel_color, axle_color, mark_color = _color(0.3, 0.3, 0.32, 0.45), _color(0.5, 0.5, 0.52), _color(1.0, 0.85, 0.1)
         d = 2 * g.wheel_radius_m
-        for k in (1, 2):
+        for k in range(1, self.n // 2 + 1):
             cylinders = [_cylinder_y(0.0, 0.0, 0.0, 0.18, 2 * g.half_gauge_m + 0.4, axle_color)]
             cubes = []
             for side in (-1, 1):
@@ -333,22 +390,69 @@ class SceneObserver(Observer):
                 cubes.append(_cube(0.0, side * (g.half_gauge_m + WHEEL_WIDTH_M / 2 + 0.005), 0.0, d * 0.95, 0.01, 0.06,
                                    mark_color))
             entities.append(_entity(lt, f"wheelset_{k}", f"wheelset_{k}", True, meta, cylinders=cylinders, cubes=cubes))
-        if F is not None:
-            arrows = []
-            for i in range(N_WHEELS):
-                side = -1 if i % 2 == 0 else 1  # wheels 1, 3 right (y < 0)
-                dev = float(np.clip((F[i] - F_static[i]) / (0.1 * F_static[i]), -1.0, 1.0)) if F_static[i] else 0.0
-                color = _color(0.5 + 0.5 * dev, 0.5 - 0.3 * abs(dev), 0.5 - 0.5 * dev)  # blue - grey - red
-                length = max(float(F[i]) * self.arrow_m_per_N, 0.0)
-                arrows.append(ArrowPrimitive(
-                    pose=_pose(float(x[i]), side * (g.half_gauge_m + 0.12), -float(rail_z[i]) * self.vertical_scale,
-                               pitch=-math.pi / 2),  # +x rotated to +z: the force on the wheel points up
-                    shaft_length=0.8 * length, shaft_diameter=0.03, head_length=0.2 * length, head_diameter=0.07,
-                    color=color))
-            entities.append(_entity(lt, "world", "contact_forces", False,
-                                    meta | {f"wheel_{i + 1}_Fz_N": f"{float(F[i]):.1f}" for i in range(N_WHEELS)},
-                                    arrows=arrows))
         return SceneUpdate(deletions=[], entities=entities)
+
+    def _wheelset_pose(self, x: np.ndarray, z: np.ndarray, k: int) -> tuple[float, float, float, float]:
+        """(x, z up in the scene, roll, spin) of wheelset k = 0, 1, ... from its right/left contact points."""
+        g = self.geometry
+        right, left = 2 * k, 2 * k + 1
+        zc = -0.5 * (z[right] + z[left]) * self.vertical_scale  # model z is positive downward
+        # right side lower (z_right > z_left, downward) is a rotation about +x by +angle in the scene
+        roll = math.atan2((z[right] - z[left]) * self.vertical_scale, 2 * g.half_gauge_m)
+        xw = 0.5 * (x[right] + x[left])
+        return xw, g.wheel_radius_m + zc, roll, xw / g.wheel_radius_m
+
+    def transforms(self, lt: int, x: np.ndarray, z: np.ndarray) -> FrameTransforms:
+        """world -> wheelset_k (translation, roll, spin) and world -> bogie (mean pose)."""
+        ts = _timestamp(lt)
+        out = []
+        poses = [self._wheelset_pose(x, z, k) for k in range(len(x) // 2)]
+        for k, (xw, zw, roll, spin) in enumerate(poses):
+            out.append(FrameTransform(timestamp=ts, parent_frame_id="world", child_frame_id=f"wheelset_{k + 1}",
+                                      translation=Vector3(x=xw, y=0.0, z=zw), rotation=_quat(roll=roll, pitch=spin)))
+        (x1, z1, _, _), (x2, z2, _, _) = poses[0], poses[-1]
+        # pitch about +y: the leading (wheelset 1, larger x) end lower means a positive rotation about +y
+        pitch = math.atan2(z2 - z1, x1 - x2) if x1 != x2 else 0.0
+        out.append(FrameTransform(timestamp=ts, parent_frame_id="world", child_frame_id="bogie",
+                                  translation=Vector3(x=0.5 * (x1 + x2), y=0.0,
+                                                      z=float(np.mean([p[1] for p in poses])) + 0.25),
+                                  rotation=_quat(roll=float(np.mean([p[2] for p in poses])), pitch=pitch)))
+        return FrameTransforms(transforms=out)
+
+    def arrow_length(self, F: float, F_static: float) -> float:
+        """Drawn length (m) of a force F (N): arrow_static_m at the static load, arrow_m_per_N per newton off it."""
+        if not math.isfinite(F):
+            return 0.0
+        return float(np.clip(self.arrow_static_m + (F - F_static) * self.arrow_m_per_N, 0.02, 3 * self.arrow_static_m))
+
+    def rail_head_z(self, rail_height: float) -> float:
+        """Scene z (up) of the rail head under a wheel whose rail is rail_height (m, downward) off equilibrium."""
+        return -rail_height * self.vertical_scale
+
+    def contact_scene(self, lt: int, x: np.ndarray, rail_height: np.ndarray, F: np.ndarray,
+                      F_static: np.ndarray) -> SceneUpdate:
+        """Rail head pieces under the wheels and the contact-force arrows drawn up from them (world)."""
+        g = self.geometry
+        arrows, heads = [], []
+        head_color = _color(0.85, 0.87, 0.9)
+        for i in range(len(x)):
+            side = -1 if i % 2 == 0 else 1  # odd wheels (1, 3, ...) right (y < 0)
+            z_head = self.rail_head_z(float(rail_height[i]))
+            dev = float(np.clip((F[i] - F_static[i]) / 10e3, -1.0, 1.0)) if math.isfinite(F[i]) else 0.0
+            color = _color(0.5 + 0.5 * dev, 0.5 - 0.3 * abs(dev), 0.5 - 0.5 * dev)  # blue - grey - red
+            length = self.arrow_length(float(F[i]), float(F_static[i]))
+            heads.append(_cube(float(x[i]), side * g.half_gauge_m, z_head - 0.01, 0.3, RAIL_HEAD_WIDTH_M + 0.004, 0.02,
+                               head_color))
+            arrows.append(ArrowPrimitive(
+                pose=_pose(float(x[i]), side * g.half_gauge_m, z_head, pitch=-math.pi / 2),  # +x turned to +z: up
+                shaft_length=0.75 * length, shaft_diameter=0.035, head_length=0.25 * length, head_diameter=0.08,
+                color=color))
+        meta = self._meta() | {f"wheel_{i + 1}_Fz_N": f"{float(F[i]):.1f}" for i in range(len(x))}
+        return SceneUpdate(deletions=[], entities=[_entity(lt, "world", "contact", False, meta, arrows=arrows,
+                                                           cubes=heads)])
+
+
+CRACK_LABEL_HEIGHT_M = 1.35  # above the bogie (its top is about 0.9 m over the rail), so nothing hides it
 
 
 def scene_observers(mcap_observer, scenario) -> list[Observer]:

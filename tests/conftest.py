@@ -28,3 +28,36 @@ def short_scenario():
         return load_scenario(stop_time=stop_time, overrides=["log.enabled=false", *overrides], **kwargs)
 
     return make
+
+
+def _decode_mcap(path, topics=None):
+    """Every message of an MCAP file as (topic, log_time, publish_time, dict), read with the mcap package
+    and decoded from the schema stored in the file by google.protobuf (protobuf topics) or json (JSON
+    topics): readers independent of railcosim's own (orchestrator.log_reader, flat_record)."""
+    import json
+
+    from google.protobuf import descriptor_pb2, descriptor_pool, json_format, message_factory
+    from mcap.reader import make_reader
+
+    classes, out = {}, []
+    with open(path, "rb") as fh:
+        for schema, channel, m in make_reader(fh).iter_messages(topics=topics):
+            if channel.message_encoding == "protobuf":
+                if schema.id not in classes:
+                    pool = descriptor_pool.DescriptorPool()
+                    for f in descriptor_pb2.FileDescriptorSet.FromString(schema.data).file:
+                        pool.Add(f)
+                    classes[schema.id] = message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
+                msg = classes[schema.id].FromString(m.data)
+                record = json_format.MessageToDict(msg, preserving_proto_field_name=True,
+                                                   always_print_fields_with_no_presence=True)
+            else:
+                assert channel.message_encoding == "json", channel.message_encoding
+                record = json.loads(m.data)
+            out.append((channel.topic, m.log_time, m.publish_time, record))
+    return out
+
+
+@pytest.fixture(scope="session")
+def decode_mcap():
+    return _decode_mcap

@@ -8,7 +8,7 @@ from mcap.reader import make_reader
 
 from orchestrator.errors import CouplingError, FmuError
 from orchestrator.execution import run_scenario
-from orchestrator.log_reader import inspect_log
+from orchestrator.log_reader import inspect_log, read_signal
 from orchestrator.mcap_log import McapObserver
 from orchestrator.observers import Observer
 
@@ -41,7 +41,8 @@ def test_fmu_failing_at_step_n(failing_track_fmu, short_scenario, tmp_path, buil
     assert any("deliberate failure in step 5" in m for m in err.messages)
     msgs = messages(log)
     steps = [m for t, m in msgs if t == "/cosim/coupling"]
-    assert len(steps) == 4  # steps 1-4 accepted, the 5th failed
+    # the initial point and steps 1-4 accepted; the 5th failed in its first sweep, before any iteration ended
+    assert [m.log_time for m in steps] == [k * scenario.step_ns for k in range(5)]
     logs = [m.data for t, m in msgs if t == "/cosim/log"]
     assert any(b"fmi2DoStep" in d for d in logs)
 
@@ -54,6 +55,11 @@ def test_nonconvergence_is_an_error_with_a_partial_log(short_scenario, tmp_path,
         run_scenario(scenario, [McapObserver(log)])
     text = inspect_log(log)
     assert "/cosim/log" in text and "metadata:" in text
+    # the failed step's iteration is in the log: a last coupling record, not converged, at the step's end
+    t, converged = read_signal(log, "/cosim/coupling.converged")
+    _, iterations = read_signal(log, "/cosim/coupling.iterations")
+    assert converged[-1] == 0 and iterations[-1] == 1 and converged[:-1].all()
+    assert t[-1] == pytest.approx(t[-2] + scenario.step_ns * 1e-9)
 
 
 class InterruptAt(Observer):

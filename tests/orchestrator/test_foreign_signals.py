@@ -7,7 +7,6 @@ are closed forms of their equations (a stair counter, x = n + flag/2, the fixed 
 """
 from __future__ import annotations
 
-import json
 import shutil
 import subprocess
 import sys
@@ -103,7 +102,7 @@ t0 = "zero"
 ''')
 
 
-def test_integer_and_boolean_signals_are_connected_and_logged(toy_fmus, tmp_path):
+def test_integer_and_boolean_signals_are_connected_and_logged(toy_fmus, tmp_path, decode_mcap):
     from orchestrator.mcap_log import McapObserver
 
     scenario = load_scenario(_stair_scenario(tmp_path, toy_fmus, stop=10.0), out=tmp_path / "stair.mcap")
@@ -114,9 +113,18 @@ def test_integer_and_boolean_signals_are_connected_and_logged(toy_fmus, tmp_path
     assert np.array_equal(memory.series("stair", "counter"), counter)
     assert np.array_equal(memory.series("listener", "n"), counter)
     assert np.array_equal(memory.series("listener", "x"), counter + 0.5 * (counter % 2))
-    with open(tmp_path / "stair.mcap", "rb") as f:  # read back with the mcap library, not our reader
-        rows = [json.loads(m.data) for _, c, m in make_reader(f).iter_messages(topics=["/cosim/fmu/listener/inputs"])]
-    assert [r["n"] for r in rows] == counter.tolist() and [r["flag"] for r in rows] == (counter % 2).tolist()
+    # read back with the mcap and protobuf libraries, not our reader: typed fields (sfixed32, bool), and the
+    # listener's inputs are not repeated: the wiring metadata says they are the stair's outputs
+    rows = [r for _, _, _, r in decode_mcap(tmp_path / "stair.mcap", topics=["/cosim/fmu/stair/outputs"])]
+    assert [r["counter"] for r in rows] == counter.astype(int).tolist()
+    assert [r["odd"] for r in rows] == (counter % 2 == 1).tolist()
+    with open(tmp_path / "stair.mcap", "rb") as f:
+        reader = make_reader(f)
+        wiring = next(m.metadata for m in reader.iter_metadata() if m.name == "wiring")
+        f.seek(0)
+        topics = {c.topic for c in make_reader(f).get_summary().channels.values()}
+    assert wiring == {"listener.n": "stair.counter same", "listener.flag": "stair.odd same"}
+    assert "/cosim/fmu/listener/inputs" not in topics
 
 
 def test_an_fmu_that_ends_the_simulation_stops_the_run_cleanly_at_that_time(toy_fmus, tmp_path):

@@ -1,5 +1,4 @@
 """End to end: the default scenario through the CLI and the API, its MCAP log, verification."""
-import json
 import subprocess
 import sys
 
@@ -23,7 +22,7 @@ def short_log(tmp_path_factory, built_fmus):
     return path, scenario, summary
 
 
-def test_log_has_every_signal_metadata_and_attachments(short_log):
+def test_log_has_every_signal_metadata_and_attachments(short_log, decode_mcap):
     path, scenario, summary = short_log
     with open(path, "rb") as fh:
         reader = make_reader(fh)
@@ -35,30 +34,31 @@ def test_log_has_every_signal_metadata_and_attachments(short_log):
         attachments = [a.name for a in reader.iter_attachments()]
     steps = scenario.n_steps
     for inst in ("vehicle", "track", "wheel_rail"):
-        assert counts[f"/cosim/fmu/{inst}/inputs"] == steps + 1
+        assert f"/cosim/fmu/{inst}/inputs" not in counts  # every input is an output or a coupling value
         assert counts[f"/cosim/fmu/{inst}/outputs"] == steps + 1
         assert f"fmu/{inst}" in metadata and len(metadata[f"fmu/{inst}"]["sha256"]) == 64
         assert f"{inst}/modelDescription.xml" in attachments
-    assert counts["/cosim/coupling"] == steps
-    assert counts["/cosim/coupling/iterations"] == summary.total_iterations
-    assert counts["/cosim/log"] >= 2
+    assert counts["/cosim/coupling"] == steps + 1  # the initial point and every step
+    coupling = [r for _, _, _, r in decode_mcap(path, topics=["/cosim/coupling"])]
+    assert sum(r["iterations"] for r in coupling) == summary.total_iterations
+    assert all(len(r["earlier_residual_norm"]) == max(r["iterations"] - 1, 0) for r in coupling)
+    assert counts["/cosim/log"] >= 2 and counts["/cosim/log/history"] == counts["/cosim/log"]
     assert metadata["run"]["algorithm"] == "implicit" and metadata["run"]["step_s"] == "0.0001"
+    assert metadata["wiring"]["vehicle.wheel[1].Fz"] == "wheel_rail.wheel[1].Fz iterate"
+    assert metadata["wiring"]["wheel_rail.wheel[1].z"] == "vehicle.wheel[1].z same"
     assert "default.toml" in attachments
 
 
-def test_log_times_are_simulation_time_and_schemas_carry_units(short_log):
+def test_log_times_are_simulation_time_and_fields_carry_units(short_log, decode_mcap):
     path, scenario, _ = short_log
+    rows = decode_mcap(path, topics=["/cosim/fmu/wheel_rail/outputs"])
+    assert [lt for _, lt, _, _ in rows] == [k * scenario.step_ns for k in range(scenario.n_steps + 1)]  # t0 = zero
+    assert all(pt == lt for _, lt, pt, _ in rows)
+    first = rows[0][3]
+    assert first["wheel_1_Fz_N"] == pytest.approx(115e3) and "wheel_1_penetration_m" in first
     with open(path, "rb") as fh:
-        reader = make_reader(fh)
-        times, first = [], None
-        for schema, channel, msg in reader.iter_messages(topics=["/cosim/fmu/wheel_rail/outputs"]):
-            times.append(msg.log_time)
-            assert msg.publish_time == msg.log_time
-            first = first or (json.loads(schema.data), json.loads(msg.data))
-    assert times == [k * scenario.step_ns for k in range(scenario.n_steps + 1)]  # t0 = zero: integer ns grid
-    schema, message = first
-    assert schema["properties"]["wheel_1_Fz"]["description"].startswith("wheel[1].Fz [N]")
-    assert message["wheel_1_Fz"] == pytest.approx(115e3)
+        fields = next(m.metadata for m in make_reader(fh).iter_metadata() if m.name == "fields/cosim/fmu/wheel_rail/outputs")
+    assert fields["wheel_1_Fz_N"].startswith("wheel[1].Fz [N]")
 
 
 def test_cli_run_inspect_plot(tmp_path, built_fmus, capsys):
@@ -70,7 +70,9 @@ def test_cli_run_inspect_plot(tmp_path, built_fmus, capsys):
     text = capsys.readouterr().out
     assert "/cosim/fmu/vehicle/outputs  101 messages" in text and "t0_ns" in text
     png = tmp_path / "f.png"
-    assert main(["plot", str(log), "wheel_rail.wheel[1].Fz", "vehicle.wheel[1].z", "--out", str(png)]) == 0
+    # an output, an input that copies an output, an input set to the coupling iterate
+    assert main(["plot", str(log), "wheel_rail.wheel[1].Fz", "wheel_rail.wheel[1].z", "vehicle.wheel[1].Fz",
+                 "--out", str(png)]) == 0
     assert png.stat().st_size > 10_000
     assert main(["plot", str(log), "wheel_rail.wheel[9].Fz"]) == 2
 
