@@ -225,8 +225,7 @@ def _find(info: RunInfo, n_wheels: int, *ports: str) -> tuple[str, list[int]] | 
 
 
 DISPLAY_QUANTITIES = (("wheel_{i}_height_um", "wheel {i} contact-point height from the static equilibrium [um], downward"),
-                      ("rail_{i}_height_um", "rail height under wheel {i} from the initial static equilibrium [um], "
-                                             "downward"),
+                      ("rail_{i}_height_um", "rail under wheel {i}: height from the initial static equilibrium [um]"),
                       ("wheel_{i}_penetration_change_um", "contact penetration of wheel {i} minus its initial value [um]"),
                       ("wheel_{i}_dip_um", "rail irregularity depth under wheel {i} [um], a dip positive"))
 

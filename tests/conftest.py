@@ -36,7 +36,12 @@ def _decode_mcap(path, topics=None):
     topics): readers independent of railcosim's own (orchestrator.log_reader, flat_record)."""
     import json
 
-    from google.protobuf import descriptor_pb2, descriptor_pool, json_format, message_factory
+    from google.protobuf import (
+        descriptor_pb2,
+        descriptor_pool,
+        json_format,
+        message_factory,
+    )
     from mcap.reader import make_reader
 
     classes, out = {}, []

@@ -5,6 +5,7 @@ every singular sub-message (timestamp, pose, size, colour, ...) must be set, as 
 """
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -23,7 +24,8 @@ STOP = 0.03
 @pytest.fixture(scope="module")
 def scene_log(tmp_path_factory, built_fmus):
     path = tmp_path_factory.mktemp("scene") / "run.mcap"
-    scenario = load_scenario(stop_time=STOP, overrides=['log.t0="zero"'])
+    # wheelset 1 starts 0.3 m before the dip (x = 1.8 m), so it passes it at 0.018 s, within the run
+    scenario = load_scenario(stop_time=STOP, overrides=["fmus.vehicle.parameters.leading_wheelset_x0_m=1.5"])
     mcap = McapObserver(path)
     memory = MemoryObserver()
     scene = SceneObserver(mcap, scenario, every_s=1e-3)
@@ -68,7 +70,7 @@ def _missing(msg, where=""):
 
 def _scene_messages(path):
     decode = _decoder()
-    msgs = {"/scene/track": [], "/scene/bogie": [], "/tf": []}
+    msgs = {"/scene/track": [], "/scene/vehicle": [], "/scene/contact": [], "/tf": []}
     with open(path, "rb") as fh:
         for schema, channel, m in make_reader(fh).iter_messages(topics=list(msgs)):
             assert schema.encoding == "protobuf"
@@ -80,10 +82,10 @@ def _scene_messages(path):
 def test_scene_topics_schemas_counts_and_required_fields(scene_log):
     path, scenario, _, scene = scene_log
     msgs = _scene_messages(path)
-    assert len(msgs["/scene/track"]) == 1
+    assert len(msgs["/scene/track"]) == len(msgs["/scene/vehicle"]) == 1
     n = round(STOP / 1e-3) + 1  # every 1 ms of simulated time, from the initial point
-    assert len(msgs["/tf"]) == len(msgs["/scene/bogie"]) == n
-    assert {s for s, _, _ in msgs["/scene/track"] + msgs["/scene/bogie"]} == {"foxglove.SceneUpdate"}
+    assert len(msgs["/tf"]) == len(msgs["/scene/contact"]) == n
+    assert {s for t in ("/scene/track", "/scene/vehicle", "/scene/contact") for s, _, _ in msgs[t]} == {"foxglove.SceneUpdate"}
     assert {s for s, _, _ in msgs["/tf"]} == {"foxglove.FrameTransforms"}
     for topic, items in msgs.items():
         for _, log_time, msg in items:
@@ -94,9 +96,10 @@ def test_scene_topics_schemas_counts_and_required_fields(scene_log):
     assert times == [k * 1_000_000 for k in range(n)]
 
 
-def test_track_scene_has_rails_sleepers_and_crack_marker(scene_log):
+def test_track_scene_has_rails_sleepers_grid_and_a_crack_label_above_everything(scene_log):
     path, *_ = scene_log
-    (_, _, track), = _scene_messages(path)["/scene/track"]
+    msgs = _scene_messages(path)
+    (_, _, track), = msgs["/scene/track"]
     ents = {e.id: e for e in track.entities}
     assert len(ents["rails"].cubes) == 2
     sleepers = sorted(c.pose.position.x for c in ents["sleepers"].cubes)
@@ -104,52 +107,102 @@ def test_track_scene_has_rails_sleepers_and_crack_marker(scene_log):
     crack = ents["crack_0"]
     marker = crack.cubes[0].pose.position
     assert abs(marker.x - 1.8) < 1e-3 and marker.y < 0  # right rail (y < 0), over the dip centre
-    assert crack.texts and "crack" in crack.texts[0].text
+    label = crack.texts[0]
+    assert "crack" in label.text and "20.0 µm" in label.text and label.scale_invariant and label.billboard
+    # readable: higher than anything the vehicle draws (frame, wheels, legend are frame-locked to the bogie, whose
+    # origin is at most wheel radius + 0.25 m + a few cm of magnified bounce above the rail)
+    (_, _, vehicle), = msgs["/scene/vehicle"]
+    highest = max(c.pose.position.z + c.size.z / 2 for e in vehicle.entities for c in e.cubes) + 0.46 + 0.25 + 0.1
+    assert label.pose.position.z > highest
+    # the ground grid covers the whole travelled track
+    xs = [p.x for p in ents["ground_grid"].lines[0].points]
+    assert min(xs) <= min(sleepers) and max(xs) >= max(sleepers)
 
 
 def test_transforms_and_arrows_follow_the_run(scene_log):
+    """Wheelset poses from the vehicle's contact-point heights; every arrow starts within 1 cm of its rail head
+    in the magnified scene: the rail head is drawn under the wheel at the rail's height from the initial static
+    equilibrium x vertical_scale (the reference here: the track's rail[i].z in memory minus its initial value)."""
     path, scenario, memory, scene = scene_log
     msgs = _scene_messages(path)
     t = np.array(memory.times_ns)
-    x1 = memory.series("vehicle", "wheel[1].x")
+    x = [memory.series("vehicle", f"wheel[{i}].x") for i in range(1, 5)]
     z1, z2 = memory.series("vehicle", "wheel[1].z"), memory.series("vehicle", "wheel[2].z")
     F = [memory.series("wheel_rail", f"wheel[{i}].Fz") for i in range(1, 5)]
-    for (_, lt, tf), (_, lt2, bogie) in zip(msgs["/tf"], msgs["/scene/bogie"]):
+    rail = [memory.series("track", f"rail[{i}].z") for i in range(1, 5)]
+    for (_, lt, tf), (_, lt2, contact) in zip(msgs["/tf"], msgs["/scene/contact"]):
         k = int(np.flatnonzero(t == lt)[0])
         frames = {f.child_frame_id: f for f in tf.transforms}
         assert set(frames) == {"wheelset_1", "wheelset_2", "bogie"}
         ws1 = frames["wheelset_1"]
         assert ws1.parent_frame_id == "world"
-        assert ws1.translation.x == pytest.approx(x1[k])
+        assert ws1.translation.x == pytest.approx(x[0][k])
         expected_z = 0.46 - 0.5 * (z1[k] + z2[k]) * scene.vertical_scale
         assert ws1.translation.z == pytest.approx(expected_z, abs=1e-9)
         # spin angle about +y is x / r (forward rolling): the quaternion's angle, roll being tiny
         q = ws1.rotation
-        assert 2 * math.atan2(q.y, q.w) == pytest.approx(math.remainder(x1[k] / 0.46, 2 * math.pi), abs=1e-3)
-        arrows = {e.id: e for e in bogie.entities}["contact_forces"].arrows
-        lengths = [a.shaft_length + a.head_length for a in arrows]
-        assert lengths == pytest.approx([F[i][k] * scene.arrow_m_per_N for i in range(4)])
-        assert arrows[0].pose.position.y < 0 < arrows[1].pose.position.y  # wheel 1 right, wheel 2 left
-    frame_locked = {e.id: e.frame_locked for e in msgs["/scene/bogie"][0][2].entities}
-    assert frame_locked == {"bogie_frame": True, "wheelset_1": True, "wheelset_2": True, "contact_forces": False}
+        assert math.remainder(2 * math.atan2(q.y, q.w) - x[0][k] / 0.46, 2 * math.pi) == pytest.approx(0, abs=1e-3)
+        (entity,) = contact.entities
+        for i, (arrow, head) in enumerate(zip(entity.arrows, entity.cubes)):
+            rail_head_z = -(rail[i][k] - rail[i][0]) * scene.vertical_scale
+            base = arrow.pose.position
+            assert abs(base.z - rail_head_z) < 0.01 and abs(head.pose.position.z + head.size.z / 2 - base.z) < 0.01
+            assert base.x == pytest.approx(x[i][k]) and abs(abs(base.y) - 0.75) < 0.01
+            assert (base.y < 0) == (i % 2 == 0)  # odd wheels on the right rail (y < 0)
+            # length: 0.35 m at the static load, 0.3 m per 10 kN off it (a +-10 kN change moves the tip by 0.3 m)
+            assert arrow.shaft_length + arrow.head_length == pytest.approx(0.35 + (F[i][k] - 115e3) * 0.3 / 10e3)
+    frame_locked = {e.id: e.frame_locked for e in msgs["/scene/vehicle"][0][2].entities}
+    assert frame_locked == {"bogie_frame": True, "legend": True, "wheelset_1": True, "wheelset_2": True}
+    legend = {e.id: e for e in msgs["/scene/vehicle"][0][2].entities}["legend"].texts[0].text
+    assert "red above" in legend and "blue below" in legend and "10 kN" in legend
 
 
-def test_shipped_layout_is_consistent_and_reads_what_a_run_logs(scene_log, tmp_path):
+def test_display_heights_share_one_reference_and_show_the_dip(scene_log, decode_mcap):
+    """/railway/display: wheel and rail heights both from the initial static equilibrium (both start at 0), in um;
+    reference: the FMU outputs held in memory, converted here."""
+    path, scenario, memory, _ = scene_log
+    rows = decode_mcap(path, topics=["/railway/display"])
+    t = np.array(memory.times_ns)
+    assert [lt for _, lt, _, _ in rows] == [k * 500_000 for k in range(round(STOP / 5e-4) + 1)]  # every 0.5 ms
+    k = np.searchsorted(t, [lt for _, lt, _, _ in rows])
+    wheel = memory.series("vehicle", "wheel[1].z")[k] * 1e6
+    rail = memory.series("track", "rail[1].z")
+    pen = memory.series("wheel_rail", "wheel[1].penetration")
+    got = {f: np.array([r[f] for _, _, _, r in rows]) for f in rows[0][3]}
+    assert got["wheel_1_height_um"][0] == 0 and got["rail_1_height_um"][0] == 0
+    assert np.allclose(got["wheel_1_height_um"], wheel, atol=6e-4)  # rounded to 1 nm
+    assert np.allclose(got["rail_1_height_um"], (rail[k] - rail[0]) * 1e6, atol=6e-4)
+    assert np.allclose(got["wheel_1_penetration_change_um"], (pen[k] - pen[0]) * 1e6, atol=6e-4)
+    assert got["wheel_1_dip_um"].max() > 15  # wheel 1 passes the 20 um dip at 0.018 s
+    dip = got["wheel_1_dip_um"] > 1
+    # one reference: the wheel sits lower than its rail by the dip depth plus the extra compression, from the
+    # contract's penetration (docs/interface.md): delta = d + z_wheel - z_rail - r, d fixed at the start
+    gap = got["wheel_1_height_um"] - got["rail_1_height_um"]
+    assert np.allclose(gap, got["wheel_1_dip_um"] + got["wheel_1_penetration_change_um"], atol=2e-3)
+    assert gap[dip].max() > 5
+
+
+def test_shipped_layout_is_consistent_and_reads_what_a_run_logs(scene_log, tmp_path, decode_mcap):
+    """Every topic and every plotted field of the layout exists in a run's log (decoded by mcap + protobuf/json
+    from the schemas in the file), every series' label names a unit, and the 3D panel hides the frame axes."""
     path, *_ = scene_log
     doc = load_layout()
     assert check_layout(doc) == []
     kinds = {pid.split("!")[0] for pid in doc["configById"]}
-    assert {"3D", "Plot", "RosOut"} <= kinds
+    assert {"3D", "Plot", "Table"} <= kinds
     fields = {}
-    with open(path, "rb") as fh:
-        reader = make_reader(fh)
-        summary = reader.get_summary()
-        topics = {ch.topic for ch in summary.channels.values()}
-        for schema, channel, m in reader.iter_messages():
-            if schema.encoding == "jsonschema" and channel.topic not in fields:
-                fields[channel.topic] = set(json.loads(m.data))
-    assert layout_topics(doc) <= topics
+    for topic, _, _, record in decode_mcap(path):
+        fields.setdefault(topic, set(record))
+    assert layout_topics(doc) <= set(fields)
     for topic, field in layout_signals(doc):
         assert field in fields[topic], (topic, field)
+    for pid, cfg in doc["configById"].items():
+        if pid.startswith("Plot!"):
+            assert cfg["yAxisLabel"] and all(re.search(r"\((N|µm|count|1)[,)]", p["label"]) for p in cfg["paths"]), pid
+        if pid.startswith("3D!"):
+            assert all(not v["visible"] for v in cfg["transforms"].values()) and "grid" not in cfg["layers"]
+            assert set(cfg["topics"]) == {"/scene/track", "/scene/vehicle", "/scene/contact"}
+    table = doc["configById"]["Table!log"]["topicPath"]
+    assert table == "/cosim/log/history.lines" and "lines" in fields["/cosim/log/history"]
     out = write_layout(tmp_path)
     assert json.loads(out.read_text()) == doc
