@@ -36,7 +36,7 @@ def _source_series(memory, src, out, timing):
 
 @pytest.mark.parametrize("algorithm", ["implicit", "gauss-seidel", "jacobi"])
 def test_input_timing_is_what_the_master_sets_and_every_input_is_rebuilt_from_the_log(tmp_path, built_fmus, algorithm):
-    scenario, memory, path = _run(tmp_path, algorithm)
+    _, memory, path = _run(tmp_path, algorithm)
     timing = memory.info.input_timing
     expected = {"implicit": {SAME, ITERATE}, "gauss-seidel": {SAME, PREVIOUS}, "jacobi": {PREVIOUS}}[algorithm]
     assert set(timing.values()) == expected
@@ -52,7 +52,7 @@ def test_input_timing_is_what_the_master_sets_and_every_input_is_rebuilt_from_th
 
 
 def test_log_every_keeps_the_initial_and_the_last_point(tmp_path, built_fmus, decode_mcap):
-    scenario, memory, path = _run(tmp_path, "implicit", stop=0.0025, overrides=["log.every=10"])  # 25 steps
+    _, memory, path = _run(tmp_path, "implicit", stop=0.0025, overrides=["log.every=10"])  # 25 steps
     t, F = read_signal(path, "wheel_rail.wheel[1].Fz")
     k = [0, 10, 20, 25]
     assert np.allclose(t, memory.times[k]) and np.array_equal(F, memory.series("wheel_rail", "wheel[1].Fz")[k])
