@@ -1,0 +1,142 @@
+"""Logging benchmark on the default scenario: what the MCAP log (signals, coupling, log, 3D scene) costs.
+
+For this tree and, with ``--baseline REV``, a git revision checked out into a temporary worktree (e.g.
+``main`` before the compact format), each round runs the default scenario once without a log and
+once with the log as ``railcosim run`` writes it, every variant in a fresh process, interleaved so
+that all variants share the machine's load. Per run: wall time (run_scenario's), time inside FMU
+calls, time spent in observer events (each observer wrapped in a timer, the same measure as the
+"observers" share of benchmarks/overhead.py), file size. Then the logs are read once by the
+TypeScript reader (tests/js/read_log.mjs, a proxy for a viewer's load: decode every message) with
+its wall time and peak memory. Medians of ``--runs`` rounds.
+
+    python benchmarks/logging.py [--runs 5] [--stop-time 0.3] [--baseline main]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+CHILD = r"""
+import json, sys, time
+from pathlib import Path
+from orchestrator.execution import run_scenario
+from orchestrator.mcap_log import McapObserver
+from orchestrator.scenario import load_scenario
+from railway.scene import scene_observers
+
+stop, log_path = float(sys.argv[1]), sys.argv[2]
+EVENTS = ("on_start", "on_step", "on_iteration", "on_log", "on_end", "close")
+
+class Timed:
+    spent = 0.0
+    def __init__(self, inner):
+        self.inner = inner
+    def __getattr__(self, name):
+        fn = getattr(self.inner, name)
+        if name not in EVENTS:
+            return fn
+        def timed(*args):
+            t = time.perf_counter()
+            try:
+                return fn(*args)
+            finally:
+                Timed.spent += time.perf_counter() - t
+        return timed
+
+scenario = load_scenario(stop_time=stop, overrides=["log.enabled=" + ("true" if log_path else "false")])
+observers = []
+if log_path:
+    mcap = McapObserver(Path(log_path), scenario.log.flush_every_steps, scenario.log.iterations)
+    observers = [mcap, *scene_observers(mcap, scenario)]
+s = run_scenario(scenario, [Timed(o) for o in observers])
+size = Path(log_path).stat().st_size if log_path else 0
+print(json.dumps({"wall": s.wall_seconds, "inside": s.seconds_inside_fmus, "observers": Timed.spent, "bytes": size}))
+"""
+
+
+def _child(tree: Path, stop: float, log: Path | None) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(tree), OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
+    proc = subprocess.run([sys.executable, "-c", CHILD, str(stop), str(log) if log else ""], cwd=tree, env=env,
+                          capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        raise RuntimeError(f"run in {tree} failed:\n{proc.stderr[-3000:]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def _viewer_load(log: Path) -> tuple[float, float] | None:
+    """(seconds, peak MB) for tests/js/read_log.mjs to decode every message of a log; None without node."""
+    script = ROOT / "tests" / "js" / "read_log.mjs"
+    if not (shutil.which("node") and (ROOT / "tests" / "js" / "node_modules").is_dir() and Path("/usr/bin/time").exists()):
+        return None
+    t = time.perf_counter()
+    proc = subprocess.run(["/usr/bin/time", "-f", "%M", "node", str(script), str(log)], capture_output=True, text=True,
+                          check=False)
+    seconds = time.perf_counter() - t
+    if proc.returncode != 0:
+        return None
+    return seconds, int(proc.stderr.strip().splitlines()[-1]) / 1024
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--stop-time", type=float, default=0.3)
+    ap.add_argument("--baseline", help="a git revision to measure side by side (checked out in a temporary worktree)")
+    args = ap.parse_args(argv)
+    work = Path(tempfile.mkdtemp(prefix="railcosim_logbench_"))
+    trees = {"this tree": ROOT}
+    try:
+        if args.baseline:
+            base = work / "baseline"
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(base), args.baseline], check=True,
+                           capture_output=True)
+            trees[f"baseline {args.baseline}"] = base
+            for tree in trees.values():  # build the FMUs once, outside the timed runs
+                _child(tree, 0.001, None)
+        results = {(name, log): [] for name in trees for log in (False, True)}
+        for r in range(args.runs):
+            for name, tree in trees.items():
+                for log in (False, True):
+                    path = work / f"{name.replace(' ', '_')}_{r}.mcap" if log else None
+                    results[(name, log)].append(_child(tree, args.stop_time, path))
+                    if path is not None and r < args.runs - 1:
+                        path.unlink()
+        med = {k: {q: statistics.median(x[q] for x in v) for q in v[0]} for k, v in results.items()}
+        print(f"default scenario, {args.stop_time} s simulated, medians of {args.runs} runs "
+              f"(each variant in a fresh process, interleaved)")
+        print(f"{'tree':<22} {'log':<4} {'wall s':>7} {'in FMUs s':>9} {'observers s':>11} {'observers %':>11} "
+              f"{'log adds %':>10} {'MB/sim s':>9}")
+        for name in trees:
+            off, on = med[(name, False)], med[(name, True)]
+            for log, m in ((False, off), (True, on)):
+                extra = f"{100 * (m['wall'] / off['wall'] - 1):10.1f}" if log else f"{'':>10}"
+                print(f"{name:<22} {'on' if log else 'off':<4} {m['wall']:7.2f} {m['inside']:9.2f} {m['observers']:11.3f} "
+                      f"{100 * m['observers'] / m['wall']:11.1f} {extra} "
+                      f"{m['bytes'] / args.stop_time / 1e6 if log else 0:9.2f}")
+        print("\nreading a log with the TypeScript reader (decode every message; a viewer's load, roughly)")
+        print(f"{'tree':<22} {'file MB':>8} {'read s':>7} {'peak MB':>8}")
+        for name in trees:
+            log = work / f"{name.replace(' ', '_')}_{args.runs - 1}.mcap"
+            load = _viewer_load(log)
+            size = log.stat().st_size / 1e6
+            print(f"{name:<22} {size:8.2f} " + (f"{load[0]:7.2f} {load[1]:8.0f}" if load else "   (no node)"))
+    finally:
+        if args.baseline:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(work / "baseline")],
+                           capture_output=True, check=False)
+        shutil.rmtree(work, ignore_errors=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
