@@ -446,7 +446,7 @@ class SceneObserver(Observer):
                 pose=_pose(float(x[i]), side * g.half_gauge_m, z_head, pitch=-math.pi / 2),  # +x turned to +z: up
                 shaft_length=0.75 * length, shaft_diameter=0.035, head_length=0.25 * length, head_diameter=0.08,
                 color=color))
-        meta = self._meta() | {f"wheel_{i + 1}_Fz_N": f"{float(F[i]):.1f}" for i in range(len(x))}
+        meta = {f"wheel_{i + 1}_Fz_N": f"{float(F[i]):.1f}" for i in range(len(x))}  # the scales: /scene/vehicle
         return SceneUpdate(deletions=[], entities=[_entity(lt, "world", "contact", False, meta, arrows=arrows,
                                                            cubes=heads)])
 
