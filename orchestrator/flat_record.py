@@ -72,7 +72,9 @@ class FlatRecord:
         self.size = len(template)
         self._offsets = offsets
         self._buffer = bytearray(template)
-        self._views = [(idx, np.ndarray((n,), dtype=dt, buffer=self._buffer, offset=start, strides=(stride,)))
+        # where a group's fields are consecutive in field order, a slice reads them without a gather
+        self._views = [(slice(int(idx[0]), int(idx[-1]) + 1) if np.array_equal(idx, np.arange(idx[0], idx[-1] + 1)) else idx,
+                        np.ndarray((n,), dtype=dt, buffer=self._buffer, offset=start, strides=(stride,)))
                        for idx, start, n, stride, dt in self._groups]
         self.numbers = numbers
         self.repeated = tuple(repeated)

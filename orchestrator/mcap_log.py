@@ -212,7 +212,7 @@ class McapObserver(Observer):
                      report.relaxation, self._nonconverged)
         v[6:] = coupled_values
         earlier = self._iterations[:-1]  # the last iteration's residual is residual_norm / residual_ratio
-        history = [np.array([n for n, _ in earlier]), np.array([r for _, r in earlier])] if self.log_iterations else []
+        history = [[n for n, _ in earlier], [r for _, r in earlier]] if self.log_iterations else []
         self._coupling.channel.log(self._coupling.record.encode(v, *history), log_time=lt)
 
     def on_iteration(self, t_ns, k, norm, ratio):

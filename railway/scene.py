@@ -163,8 +163,15 @@ def _quat(roll: float = 0.0, pitch: float = 0.0, yaw: float = 0.0) -> Quaternion
                       z=cr * cp * sy - sr * sp * cy, w=cr * cp * cy + sr * sp * sy)
 
 
-def _pose(x: float, y: float, z: float, roll: float = 0.0, pitch: float = 0.0, yaw: float = 0.0) -> Pose:
-    return Pose(position=Vector3(x=x, y=y, z=z), orientation=_quat(roll, pitch, yaw))
+_IDENTITY = _quat()
+_UP = _quat(pitch=-math.pi / 2)  # an arrow's +x turned to +z
+
+
+def _pose(x: float, y: float, z: float, roll: float = 0.0, pitch: float = 0.0, yaw: float = 0.0,
+          orientation: Quaternion | None = None) -> Pose:
+    if orientation is None:
+        orientation = _quat(roll, pitch, yaw) if roll or pitch or yaw else _IDENTITY
+    return Pose(position=Vector3(x=x, y=y, z=z), orientation=orientation)
 
 
 def _color(r: float, g: float, b: float, a: float = 1.0) -> Color:
@@ -296,29 +303,34 @@ class SceneObserver(Observer):
             self.messages_written += 2
         if self._vehicle is None:
             return
+        initial = self._initial is None
+        logged = self.mcap.logs_step(t_ns, report is None)  # display and scene only at logged points
+        show = logged and (self._next_display_ns is None or t_ns >= self._next_display_ns)
+        draw = logged and (self._next_ns is None or t_ns >= self._next_ns)
+        if not (initial or show or draw):
+            return
         n = self.n
         name, idx = self._vehicle
         y = values[name][1]
         x, z = y[idx[:n]], y[idx[n:]]
         nan = np.full(n, np.nan)
-        F = self._outputs(values, self._contact, nan)
         rail_z = self._outputs(values, self._rail, np.zeros(n))
         penetration = self._outputs(values, self._penetration, nan)
-        if self._initial is None:
+        if initial:
             self._initial = (rail_z.copy(), penetration.copy())
         rail_h = rail_z - self._initial[0]
-        if self.mcap.logs_step(t_ns, report is None) and (self._next_display_ns is None or t_ns >= self._next_display_ns):
+        if show:
             self._next_display_ns = t_ns + self.display_every_ns
             display = np.concatenate([z * 1e6, rail_h * 1e6, (penetration - self._initial[1]) * 1e6,
                                       self._outputs(values, self._dip, nan) * 1e6])
             self._display_channel.log(self._display.encode(np.round(display, 3)), log_time=lt)
-        if self._next_ns is not None and t_ns < self._next_ns:
-            return
-        self._next_ns = t_ns + self.every_ns
-        F_static = self._outputs(values, self._static, np.full(n, self.geometry.static_load_N))
-        self._tf.log(self.transforms(lt, x, z), log_time=lt)
-        self._contact_scene.log(self.contact_scene(lt, x, rail_h, F, F_static), log_time=lt)
-        self.messages_written += 2
+        if draw:
+            self._next_ns = t_ns + self.every_ns
+            F = self._outputs(values, self._contact, nan)
+            F_static = self._outputs(values, self._static, np.full(n, self.geometry.static_load_N))
+            self._tf.log(self.transforms(lt, x, z), log_time=lt)
+            self._contact_scene.log(self.contact_scene(lt, x, rail_h, F, F_static), log_time=lt)
+            self.messages_written += 2
 
     def close(self) -> None:
         self._active = False  # the McapObserver owns and closes the writer
@@ -404,6 +416,7 @@ class SceneObserver(Observer):
     def transforms(self, lt: int, x: np.ndarray, z: np.ndarray) -> FrameTransforms:
         """world -> wheelset_k (translation, roll, spin) and world -> bogie (mean pose)."""
         ts = _timestamp(lt)
+        x, z = x.tolist(), z.tolist()
         out = []
         poses = [self._wheelset_pose(x, z, k) for k in range(len(x) // 2)]
         for k, (xw, zw, roll, spin) in enumerate(poses):
@@ -413,16 +426,15 @@ class SceneObserver(Observer):
         # pitch about +y: the leading (wheelset 1, larger x) end lower means a positive rotation about +y
         pitch = math.atan2(z2 - z1, x1 - x2) if x1 != x2 else 0.0
         out.append(FrameTransform(timestamp=ts, parent_frame_id="world", child_frame_id="bogie",
-                                  translation=Vector3(x=0.5 * (x1 + x2), y=0.0,
-                                                      z=float(np.mean([p[1] for p in poses])) + 0.25),
-                                  rotation=_quat(roll=float(np.mean([p[2] for p in poses])), pitch=pitch)))
+                                  translation=Vector3(x=0.5 * (x1 + x2), y=0.0, z=sum(p[1] for p in poses) / len(poses) + 0.25),
+                                  rotation=_quat(roll=sum(p[2] for p in poses) / len(poses), pitch=pitch)))
         return FrameTransforms(transforms=out)
 
     def arrow_length(self, F: float, F_static: float) -> float:
         """Drawn length (m) of a force F (N): arrow_static_m at the static load, arrow_m_per_N per newton off it."""
         if not math.isfinite(F):
             return 0.0
-        return float(np.clip(self.arrow_static_m + (F - F_static) * self.arrow_m_per_N, 0.02, 3 * self.arrow_static_m))
+        return min(max(self.arrow_static_m + (F - F_static) * self.arrow_m_per_N, 0.02), 3 * self.arrow_static_m)
 
     def rail_head_z(self, rail_height: float) -> float:
         """Scene z (up) of the rail head under a wheel whose rail is rail_height (m, downward) off equilibrium."""
@@ -432,18 +444,19 @@ class SceneObserver(Observer):
                       F_static: np.ndarray) -> SceneUpdate:
         """Rail head pieces under the wheels and the contact-force arrows drawn up from them (world)."""
         g = self.geometry
+        x, rail_height, F, F_static = x.tolist(), rail_height.tolist(), F.tolist(), F_static.tolist()
         arrows, heads = [], []
         head_color = _color(0.85, 0.87, 0.9)
         for i in range(len(x)):
             side = -1 if i % 2 == 0 else 1  # odd wheels (1, 3, ...) right (y < 0)
             z_head = self.rail_head_z(float(rail_height[i]))
-            dev = float(np.clip((F[i] - F_static[i]) / 10e3, -1.0, 1.0)) if math.isfinite(F[i]) else 0.0
+            dev = min(max((F[i] - F_static[i]) / 10e3, -1.0), 1.0) if math.isfinite(F[i]) else 0.0
             color = _color(0.5 + 0.5 * dev, 0.5 - 0.3 * abs(dev), 0.5 - 0.5 * dev)  # blue - grey - red
             length = self.arrow_length(float(F[i]), float(F_static[i]))
             heads.append(_cube(float(x[i]), side * g.half_gauge_m, z_head - 0.01, 0.3, RAIL_HEAD_WIDTH_M + 0.004, 0.02,
                                head_color))
             arrows.append(ArrowPrimitive(
-                pose=_pose(float(x[i]), side * g.half_gauge_m, z_head, pitch=-math.pi / 2),  # +x turned to +z: up
+                pose=_pose(float(x[i]), side * g.half_gauge_m, z_head, orientation=_UP),
                 shaft_length=0.75 * length, shaft_diameter=0.035, head_length=0.25 * length, head_diameter=0.08,
                 color=color))
         meta = {f"wheel_{i + 1}_Fz_N": f"{float(F[i]):.1f}" for i in range(len(x))}  # the scales: /scene/vehicle
