@@ -34,7 +34,7 @@ from orchestrator.mcap_log import McapObserver
 from orchestrator.scenario import load_scenario
 from railway.scene import scene_observers
 
-stop, log_path = float(sys.argv[1]), sys.argv[2]
+stop, log_path, extra = float(sys.argv[1]), sys.argv[2], sys.argv[3:]
 EVENTS = ("on_start", "on_step", "on_iteration", "on_log", "on_end", "close")
 
 class Timed:
@@ -53,7 +53,7 @@ class Timed:
                 Timed.spent += time.perf_counter() - t
         return timed
 
-scenario = load_scenario(stop_time=stop, overrides=["log.enabled=" + ("true" if log_path else "false")])
+scenario = load_scenario(stop_time=stop, overrides=["log.enabled=" + ("true" if log_path else "false"), *extra])
 observers = []
 if log_path:
     mcap = McapObserver(Path(log_path), scenario.log.flush_every_steps, scenario.log.iterations)
@@ -64,10 +64,10 @@ print(json.dumps({"wall": s.wall_seconds, "inside": s.seconds_inside_fmus, "obse
 """
 
 
-def _child(tree: Path, stop: float, log: Path | None) -> dict:
+def _child(tree: Path, stop: float, log: Path | None, *overrides: str) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree), OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
-    proc = subprocess.run([sys.executable, "-c", CHILD, str(stop), str(log) if log else ""], cwd=tree, env=env,
-                          capture_output=True, text=True, check=False)
+    proc = subprocess.run([sys.executable, "-c", CHILD, str(stop), str(log) if log else "", *overrides], cwd=tree,
+                          env=env, capture_output=True, text=True, check=False)
     if proc.returncode != 0:
         raise RuntimeError(f"run in {tree} failed:\n{proc.stderr[-3000:]}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
@@ -123,6 +123,13 @@ def main(argv=None) -> int:
                 print(f"{name:<22} {'on' if log else 'off':<4} {m['wall']:7.2f} {m['inside']:9.2f} {m['observers']:11.3f} "
                       f"{100 * m['observers'] / m['wall']:11.1f} {extra} "
                       f"{m['bytes'] / args.stop_time / 1e6 if log else 0:9.2f}")
+        print("\nsize with decimation (this tree, one run each; log.every = N logs every N-th step)")
+        print(f"{'log.every':>9} {'file MB':>8} {'MB/sim s':>9} {'wall s':>7} {'observers s':>11}")
+        for every in (1, 10):
+            path = work / f"every_{every}.mcap"
+            m = _child(ROOT, args.stop_time, path, f"log.every={every}")
+            print(f"{every:9d} {m['bytes'] / 1e6:8.2f} {m['bytes'] / args.stop_time / 1e6:9.2f} {m['wall']:7.2f} "
+                  f"{m['observers']:11.3f}")
         print("\nreading a log with the TypeScript reader (decode every message; a viewer's load, roughly)")
         print(f"{'tree':<22} {'file MB':>8} {'read s':>7} {'peak MB':>8}")
         for name in trees:

@@ -385,11 +385,11 @@ class SceneObserver(Observer):
         frame = _entity(lt, "bogie", "bogie_frame", True, meta, cubes=[
             _cube(0.0, side * g.half_gauge_m, 0.0, g.wheelbase_m + 0.9, 0.16, 0.3, frame_color) for side in (-1, 1)
         ] + [_cube(0.0, 0.0, 0.0, 0.3, 2 * g.half_gauge_m, 0.25, frame_color)])
-        legend = (f"contact force arrows: {self.arrow_static_m:g} m = static load "
-                  f"{g.static_load_N * 1e-3:.0f} kN, +-{self.arrow_m_per_N * 10e3:.2g} m per +-10 kN; "
-                  f"red above, blue below the static load. Heights x{self.vertical_scale:g} "
-                  "from the static equilibrium")
-        entities = [frame, _entity(lt, "bogie", "legend", True, meta, texts=[_text(0.0, 0.0, 0.9, legend, 13.0)])]
+        legend = (f"contact force arrows: {self.arrow_static_m:g} m = static load {g.static_load_N * 1e-3:.0f} kN, "
+                  f"+-{self.arrow_m_per_N * 10e3:.2g} m per +-10 kN\nred above, blue below the static load; "
+                  f"heights x{self.vertical_scale:g} from the static equilibrium")
+        # over the bogie and clear of the crack label (CRACK_LABEL_HEIGHT_M) when the bogie passes the crack
+        entities = [frame, _entity(lt, "bogie", "legend", True, meta, texts=[_text(0.0, 0.0, 1.1, legend, 13.0)])]
         wheel_color, axle_color, mark_color = _color(0.3, 0.3, 0.32, 0.45), _color(0.5, 0.5, 0.52), _color(1.0, 0.85, 0.1)
         d = 2 * g.wheel_radius_m
         for k in range(1, self.n // 2 + 1):
