@@ -7,9 +7,12 @@ importer; this class supplies the semantics):
   ``add_output`` (value references follow declaration order; importers resolve names from
   modelDescription.xml, which fmus/model_description.py writes from these declarations: units,
   nominal values and each output's dependencies on the inputs, at communication points and in
-  initialization mode).
+  initialization mode). A parameter is declared by its fmus.parameters.ParameterSpec, kept in
+  ``self.parameter_specs`` (unit, bounds, choices).
 * ``build_model()`` makes the FMI-free model from ``self.params`` (called lazily once the
-  parameters are final, at the first output request in initialization mode or at exit).
+  parameters are final, at the first output request in initialization mode or at exit), after
+  every parameter value has passed its spec: a bad value set by any importer fails initialization
+  with a logged error naming the parameter.
 * ``initial_outputs(u)`` gives outputs in initialization mode from the parameters and the current
   inputs (recomputed at every get, so a master that follows the InitialUnknowns dependencies reaches
   the static equilibrium in one pass, and one that iterates converges to it).
@@ -39,13 +42,16 @@ import os
 import pickle
 import re
 import sys
+import time
 from abc import abstractmethod
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable
 
 import numpy as np
-from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real, String
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
+
+from fmus.parameters import ParameterSpec, choice, parameter_problems
 
 # pythonfmu 0.7.0's findClass (PySlaveInstance.cpp) calls Py_DECREF on the dict returned by
 # PyModule_GetDict, a *borrowed* reference, once per fmi2Instantiate. Each instantiation thus
@@ -54,7 +60,18 @@ from pythonfmu.enums import Fmi2Status
 # to balance it; the dicts live until the interpreter ends, as module dicts do anyway.
 _BALANCING_REFERENCES: list[dict] = []
 
+# Seconds each FMU instance spent in its model (outputs, advance), by instance name: the "model work" of
+# benchmarks/overhead.py, which finds this dict in every loaded copy of this module (each FMU has its own).
+MODEL_SECONDS: dict[str, float] = {}
+
 INTERPOLATION_MODES = ("hold", "linear")
+COMMON_PARAMETER_SPECS = {  # declared by every railcosim FMU
+    "input_interpolation": choice(
+        "hold", INTERPOLATION_MODES,
+        "how inputs vary across a step: 'hold' (FMI standard: the values set before doStep(t, h) are those at t, "
+        "held) or 'linear' (railcosim's implicit coupling: they are the values at t + h, reached linearly from the "
+        "last accepted ones; second order in h)")}
+_VARIABLE_TYPES = {"Real": (Real, float), "Integer": (Integer, int), "Boolean": (Boolean, bool), "String": (String, str)}
 _UNIT_PREFIX = re.compile(r"^\[([^\]]*)\]\s*(.*)$", re.S)
 N_WHEELS = 4  # the interface contract's wheels: 1 = wheelset 1 right, 2 = wheelset 1 left, 3, 4 likewise
 
@@ -128,21 +145,23 @@ class RailcosimSlave(Fmi2Slave):
         super().__init__(**kwargs)
         balance_pythonfmu_module_dict(type(self).__module__)
         self.params: dict[str, Any] = {}
+        self.parameter_specs: dict[str, ParameterSpec] = {}
         self.ports: dict[str, PortDeclaration] = {}
         self._input_names: list[str] = []
         self._output_names: list[str] = []
         self.u = np.zeros(0)
         self.u_prev = np.zeros(0)
         self.y = np.zeros(0)
+        self._input_at: dict[int, int] = {}  # value reference -> index in u
+        self._output_at: dict[int, int] = {}  # value reference -> index in y
+        self._gathers: dict[tuple[int, ...], tuple[str, np.ndarray] | None] = {}
         self.time = 0.0
         self.model = None
         self._initializing = True
         self._inputs_changed = False
         self._failure: str | None = None
-        self.add_parameter("input_interpolation", "hold",
-                           "how inputs vary across a step: 'hold' (FMI standard: the values set before doStep(t, h) "
-                           "are those at t, held) or 'linear' (railcosim's implicit coupling: they are the values at "
-                           "t + h, reached linearly from the last accepted ones; second order in h)")
+        for name, spec in COMMON_PARAMETER_SPECS.items():
+            self.add_parameter(name, spec)
 
     @property
     def has_feedthrough(self) -> bool:
@@ -150,20 +169,21 @@ class RailcosimSlave(Fmi2Slave):
         return any(p.step_dependencies for p in self.ports.values())
 
     # ----------------------------------------------------------------- declarations
-    def add_parameter(self, name: str, default, description: str) -> None:
-        """A fixed parameter (Real for numbers, String for text) with its default value."""
-        self.params[name] = default
+    def add_parameter(self, name: str, spec: ParameterSpec) -> None:
+        """A fixed parameter of the spec's FMI type (Real, Integer, Boolean, String), starting at its default."""
+        self.params[name] = spec.default
+        self.parameter_specs[name] = spec
+        kind, convert = _VARIABLE_TYPES[spec.fmi_type]
 
         def getter():
             return self.params[name]
 
         def setter(value):
-            self.params[name] = value
+            self.params[name] = convert(value)
             self.model = None  # rebuilt from the new parameters
 
-        kind = String if isinstance(default, str) else Real
         self.register_variable(kind(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
-                                    description=description, getter=getter, setter=setter))
+                                    description=spec.description, getter=getter, setter=setter))
 
     def add_input(self, name: str, start: float, description: str, nominal: float | None = None) -> None:
         """A continuous Real input with its start value; ``description`` may begin with '[unit]'."""
@@ -180,6 +200,7 @@ class RailcosimSlave(Fmi2Slave):
 
         self.register_variable(Real(name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
                                     description=text, getter=lambda: self.u[j], setter=setter))
+        self._input_at[len(self.vars) - 1] = j
 
     def add_output(self, name: str, description: str, step_dependencies: Iterable[str] = (),
                    initial_dependencies: Iterable[str] = (), nominal: float | None = None) -> None:
@@ -194,6 +215,7 @@ class RailcosimSlave(Fmi2Slave):
                                            initial_dependencies=tuple(initial_dependencies))
         self.register_variable(Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
                                     initial=Fmi2Initial.calculated, description=text, getter=lambda: self.y[j]))
+        self._output_at[len(self.vars) - 1] = j
 
     def add_wheel_inputs(self, table, body: str = "wheel") -> None:
         """Inputs ``body[i].key`` for every wheel i from rows (key, start, description with {i}[, nominal])."""
@@ -239,27 +261,98 @@ class RailcosimSlave(Fmi2Slave):
         self._failure = f"{type(self).__name__}.{where}: {type(exc).__name__}: {exc}"
         self.log(self._failure, Fmi2Status.error)
 
+    def _count_model_time(self, t0: float) -> None:
+        MODEL_SECONDS[self.instance_name] = MODEL_SECONDS.get(self.instance_name, 0.0) + time.perf_counter() - t0
+
     def _model(self):
         if self.model is None:
-            mode = self.params["input_interpolation"]
-            if mode not in INTERPOLATION_MODES:
-                raise ValueError(f"parameter input_interpolation must be one of {INTERPOLATION_MODES}, got {mode!r}")
+            problems = parameter_problems(self.params, self.parameter_specs)
+            if problems:
+                raise ValueError("parameter " + "; ".join(problems))
             with single_threaded_blas():
                 self.model = self.build_model()
         return self.model
+
+    def _gather(self, vrs) -> tuple[str, np.ndarray] | None:
+        """('u' or 'y', indices) when every value reference is an input, or every one an output; else None."""
+        key = tuple(vrs)
+        if key not in self._gathers:
+            for kind, table in (("y", self._output_at), ("u", self._input_at)):
+                if all(vr in table for vr in key):
+                    self._gathers[key] = (kind, np.array([table[vr] for vr in key], dtype=int))
+                    break
+            else:
+                self._gathers[key] = None
+        return self._gathers[key]
+
+    def _per_variable(self, vrs, values=None):
+        """pythonfmu's per-variable path (parameters, mixed lists); a bad reference is logged, never raised
+        (an exception raised into pythonfmu corrupts the heap): NaN is returned for it, a set is ignored."""
+        out = []
+        for k, vr in enumerate(vrs):
+            var = self.vars.get(vr)
+            if not isinstance(var, Real):
+                self.log(f"value reference {vr} is not a Real variable of this FMU", Fmi2Status.error)
+                out.append(float("nan"))
+            elif values is None:
+                out.append(float(var.getter()))
+            elif var.setter is not None:
+                var.setter(values[k])
+        return out
+
+    def _guarded(self, method: str, vrs, *values):
+        """pythonfmu's typed get/set, with a wrong-type reference logged instead of raised into pythonfmu
+        (which corrupts the heap): a get returns the type's zero for it, a set ignores it."""
+        try:
+            return getattr(super(), method)(vrs, *values)
+        except Exception as exc:
+            self.log(f"{method}({list(vrs)}): {type(exc).__name__}: {exc}", Fmi2Status.error)
+            zero = {"get_integer": 0, "get_boolean": False, "get_string": ""}.get(method)
+            return [zero] * len(vrs) if method.startswith("get") else None
+
+    def get_integer(self, vrs):
+        return self._guarded("get_integer", vrs)
+
+    def get_boolean(self, vrs):
+        return self._guarded("get_boolean", vrs)
+
+    def get_string(self, vrs):
+        return self._guarded("get_string", vrs)
+
+    def set_integer(self, vrs, values):
+        self._guarded("set_integer", vrs, values)
+
+    def set_boolean(self, vrs, values):
+        self._guarded("set_boolean", vrs, values)
+
+    def set_string(self, vrs, values):
+        self._guarded("set_string", vrs, values)
+
+    def set_real(self, vrs, values):
+        where = self._gather(vrs)
+        if where is not None and where[0] == "u":
+            self.u[where[1]] = values
+            self._inputs_changed = True
+        else:
+            self._per_variable(vrs, values)
 
     def get_real(self, vrs):
         if self._failure is None and self._output_names and (self._initializing or self._inputs_changed):
             try:
                 self._model()
+                t0 = time.perf_counter()
                 if self._initializing:
                     self.y = np.asarray(self.initial_outputs(self.u.copy()), dtype=float)
                 elif self.has_feedthrough:
                     self.y = np.asarray(self.current_outputs(self.u.copy()), dtype=float)
+                self._count_model_time(t0)
                 self._inputs_changed = False
             except Exception as exc:
                 self._fail("outputs", exc)
-        return super().get_real(vrs)
+        where = self._gather(vrs)
+        if where is None:
+            return self._per_variable(vrs)
+        return (self.y if where[0] == "y" else self.u)[where[1]].tolist()
 
     def setup_experiment(self, start_time, stop_time, tolerance):
         self.time = float(start_time)
@@ -283,7 +376,9 @@ class RailcosimSlave(Fmi2Slave):
         u_end = self.u.copy()
         u_start = self.u_prev if self.params["input_interpolation"] == "linear" else u_end
         try:
+            t0 = time.perf_counter()
             self.y = np.asarray(self.advance(current_time, step_size, u_start, u_end), dtype=float)
+            self._count_model_time(t0)
         except Exception as exc:
             self._fail(f"do_step at t={current_time:.9g} s", exc)
             return False

@@ -17,7 +17,7 @@ where it is produced, at every ``log.every``-th accepted step and at the initial
 
 Metadata ``run``, ``fmu/<instance>``, ``fields/<topic>`` (field -> FMI name [unit] description) and
 ``wiring`` (input -> its source and timing, from which every input can be rebuilt); attachments:
-the scenario file and each modelDescription.xml. Chunks are flushed every few hundred steps so a
+the scenario file (of an SSP, its SystemStructure.ssd) and each modelDescription.xml. Chunks are flushed every few hundred steps so a
 killed run leaves a readable file up to the last flush; close() finishes the file.
 """
 from __future__ import annotations
@@ -171,8 +171,13 @@ class McapObserver(Observer):
                                     for src, out, dst, inp in info.connections})
         for t in [*self._outputs.values(), self._coupling, *(t for t, _ in self._inputs.values())]:
             w.write_metadata(f"fields{t.topic}", t.field_metadata())
-        w.attach(log_time=info.t0_ns, create_time=now, name=Path(info.scenario_file).name or "scenario.toml",
-                 media_type="application/toml", data=info.scenario_text.encode())
+        name = Path(info.scenario_file).name or "scenario.toml"
+        if name.endswith(".ssp"):  # the scenario text of an SSP is its SystemStructure.ssd
+            name, media_type = f"{name}/SystemStructure.ssd", "application/x-ssp-definition"
+        else:
+            media_type = "application/toml"
+        w.attach(log_time=info.t0_ns, create_time=now, name=name, media_type=media_type,
+                 data=info.scenario_text.encode())
         for name, inst in info.instances.items():
             w.write_metadata(f"fmu/{name}", {"file": inst.path, "guid": inst.guid, "sha256": inst.sha256,
                                              "model_name": inst.model_name, "generation_tool": inst.generation_tool,
