@@ -3,9 +3,11 @@
 For this tree and, with ``--baseline REV``, a git revision checked out into a temporary worktree (e.g.
 ``main`` before the compact format), each round runs the default scenario once without a log and
 once with the log as ``railcosim run`` writes it, every variant in a fresh process, interleaved so
-that all variants share the machine's load. Per run: wall time (run_scenario's), time inside FMU
-calls, time spent in observer events (each observer wrapped in a timer, the same measure as the
-"observers" share of benchmarks/overhead.py), file size. Then the logs are read once by the
+that all variants share the machine's load. Per run: wall time (run_scenario's, set-up included), the
+stepping phase (initial point to end), time inside FMU calls, time spent in observer events (each
+observer wrapped in a timer, the same measure as the "observers" share of benchmarks/overhead.py),
+file size. "obs/stepping w/o log" is the observers' time over the stepping time of the run without a
+log: what logging adds, measured directly rather than as a difference of two noisy walls. Then the logs are read once by the
 TypeScript reader (tests/js/read_log.mjs, a proxy for a viewer's load: decode every message) with
 its wall time and peak memory. Medians of ``--runs`` rounds.
 
@@ -53,14 +55,27 @@ class Timed:
                 Timed.spent += time.perf_counter() - t
         return timed
 
+class Phases:  # the stepping phase: from the initial point to the end (set-up apart)
+    first = end = None
+    def on_start(self, info): pass
+    def on_step(self, t_ns, values, report):
+        if Phases.first is None:
+            Phases.first = time.perf_counter()
+    def on_iteration(self, *a): pass
+    def on_log(self, *a): pass
+    def on_end(self, summary):
+        Phases.end = time.perf_counter()
+    def close(self): pass
+
 scenario = load_scenario(stop_time=stop, overrides=["log.enabled=" + ("true" if log_path else "false"), *extra])
 observers = []
 if log_path:
     mcap = McapObserver(Path(log_path), scenario.log.flush_every_steps, scenario.log.iterations)
     observers = [mcap, *scene_observers(mcap, scenario)]
-s = run_scenario(scenario, [Timed(o) for o in observers])
+s = run_scenario(scenario, [Phases(), *[Timed(o) for o in observers]])
 size = Path(log_path).stat().st_size if log_path else 0
-print(json.dumps({"wall": s.wall_seconds, "inside": s.seconds_inside_fmus, "observers": Timed.spent, "bytes": size}))
+print(json.dumps({"wall": s.wall_seconds, "stepping": Phases.end - Phases.first, "inside": s.seconds_inside_fmus,
+                  "observers": Timed.spent, "bytes": size}))
 """
 
 
@@ -114,15 +129,15 @@ def main(argv=None) -> int:
         med = {k: {q: statistics.median(x[q] for x in v) for q in v[0]} for k, v in results.items()}
         print(f"default scenario, {args.stop_time} s simulated, medians of {args.runs} runs "
               f"(each variant in a fresh process, interleaved)")
-        print(f"{'tree':<22} {'log':<4} {'wall s':>7} {'in FMUs s':>9} {'observers s':>11} {'observers %':>11} "
-              f"{'log adds %':>10} {'MB/sim s':>9}")
+        print(f"{'tree':<22} {'log':<4} {'wall s':>7} {'stepping s':>10} {'in FMUs s':>9} {'observers s':>11} "
+              f"{'obs/stepping w/o log %':>22} {'stepping +%':>11} {'MB/sim s':>9}")
         for name in trees:
             off, on = med[(name, False)], med[(name, True)]
             for log, m in ((False, off), (True, on)):
-                extra = f"{100 * (m['wall'] / off['wall'] - 1):10.1f}" if log else f"{'':>10}"
-                print(f"{name:<22} {'on' if log else 'off':<4} {m['wall']:7.2f} {m['inside']:9.2f} {m['observers']:11.3f} "
-                      f"{100 * m['observers'] / m['wall']:11.1f} {extra} "
-                      f"{m['bytes'] / args.stop_time / 1e6 if log else 0:9.2f}")
+                share = f"{100 * m['observers'] / off['stepping']:22.1f}" if log else f"{'':>22}"
+                extra = f"{100 * (m['stepping'] / off['stepping'] - 1):11.1f}" if log else f"{'':>11}"
+                print(f"{name:<22} {'on' if log else 'off':<4} {m['wall']:7.2f} {m['stepping']:10.2f} {m['inside']:9.2f} "
+                      f"{m['observers']:11.3f} {share} {extra} {m['bytes'] / args.stop_time / 1e6 if log else 0:9.2f}")
         print("\nsize with decimation (this tree, one run each; log.every = N logs every N-th step)")
         print(f"{'log.every':>9} {'file MB':>8} {'MB/sim s':>9} {'wall s':>7} {'observers s':>11}")
         for every in (1, 10):
