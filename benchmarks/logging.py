@@ -6,7 +6,7 @@ once with the log as ``railcosim run`` writes it, every variant in a fresh proce
 that all variants share the machine's load. Per run: wall time (run_scenario's, set-up included), the
 stepping phase (initial point to end), time inside FMU calls, time spent in observer events (each
 observer wrapped in a timer, the same measure as the "observers" share of benchmarks/overhead.py),
-file size. "obs/stepping w/o log" is the observers' time over the stepping time of the run without a
+file size; the stepping and observer times also in CPU time of the stepping thread. "obs/stepping w/o log" is the observers' time over the stepping time of the run without a
 log: what logging adds, measured directly rather than as a difference of two noisy walls. Then the logs are read once by the
 TypeScript reader (tests/js/read_log.mjs, a proxy for a viewer's load: decode every message) with
 its wall time and peak memory. Medians of ``--runs`` rounds.
@@ -40,7 +40,7 @@ stop, log_path, extra = float(sys.argv[1]), sys.argv[2], sys.argv[3:]
 EVENTS = ("on_start", "on_step", "on_iteration", "on_log", "on_end", "close")
 
 class Timed:
-    spent = 0.0
+    spent = cpu = 0.0
     def __init__(self, inner):
         self.inner = inner
     def __getattr__(self, name):
@@ -48,23 +48,24 @@ class Timed:
         if name not in EVENTS:
             return fn
         def timed(*args):
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.thread_time()
             try:
                 return fn(*args)
             finally:
                 Timed.spent += time.perf_counter() - t
+                Timed.cpu += time.thread_time() - c
         return timed
 
-class Phases:  # the stepping phase: from the initial point to the end (set-up apart)
+class Phases:  # the stepping phase: from the initial point to the end (set-up apart), wall and CPU
     first = end = None
     def on_start(self, info): pass
     def on_step(self, t_ns, values, report):
         if Phases.first is None:
-            Phases.first = time.perf_counter()
+            Phases.first = (time.perf_counter(), time.thread_time())
     def on_iteration(self, *a): pass
     def on_log(self, *a): pass
     def on_end(self, summary):
-        Phases.end = time.perf_counter()
+        Phases.end = (time.perf_counter(), time.thread_time())
     def close(self): pass
 
 scenario = load_scenario(stop_time=stop, overrides=["log.enabled=" + ("true" if log_path else "false"), *extra])
@@ -74,8 +75,9 @@ if log_path:
     observers = [mcap, *scene_observers(mcap, scenario)]
 s = run_scenario(scenario, [Phases(), *[Timed(o) for o in observers]])
 size = Path(log_path).stat().st_size if log_path else 0
-print(json.dumps({"wall": s.wall_seconds, "stepping": Phases.end - Phases.first, "inside": s.seconds_inside_fmus,
-                  "observers": Timed.spent, "bytes": size}))
+print(json.dumps({"wall": s.wall_seconds, "stepping": Phases.end[0] - Phases.first[0], "inside": s.seconds_inside_fmus,
+                  "observers": Timed.spent, "stepping_cpu": Phases.end[1] - Phases.first[1], "observers_cpu": Timed.cpu,
+                  "bytes": size}))
 """
 
 
@@ -138,6 +140,13 @@ def main(argv=None) -> int:
                 extra = f"{100 * (m['stepping'] / off['stepping'] - 1):11.1f}" if log else f"{'':>11}"
                 print(f"{name:<22} {'on' if log else 'off':<4} {m['wall']:7.2f} {m['stepping']:10.2f} {m['inside']:9.2f} "
                       f"{m['observers']:11.3f} {share} {extra} {m['bytes'] / args.stop_time / 1e6 if log else 0:9.2f}")
+        print("\nthe same in CPU time of the stepping thread (robust to other jobs on the machine; zstd's own "
+              "compression threads not counted)")
+        print(f"{'tree':<22} {'stepping CPU s (no log)':>23} {'observers CPU s':>15} {'obs/stepping %':>14}")
+        for name in trees:
+            off, on = med[(name, False)], med[(name, True)]
+            print(f"{name:<22} {off['stepping_cpu']:23.2f} {on['observers_cpu']:15.3f} "
+                  f"{100 * on['observers_cpu'] / off['stepping_cpu']:14.1f}")
         print("\nsize with decimation (this tree, one run each; log.every = N logs every N-th step)")
         print(f"{'log.every':>9} {'file MB':>8} {'MB/sim s':>9} {'wall s':>7} {'observers s':>11}")
         for every in (1, 10):

@@ -92,6 +92,9 @@ class _Topic:
         self.channel = foxglove.Channel(topic, schema=foxglove.Schema(name=full_name, encoding="protobuf",
                                                                       data=self.record.schema_data()),
                                         message_encoding="protobuf", context=ctx)
+        base = getattr(self.channel, "base", None)  # the SDK's native channel: bytes in, no Python checks
+        self.log = (lambda data, lt: base.log(data, lt, None)) if base is not None else (
+            lambda data, lt: self.channel.log(data, log_time=lt))
 
     def field_metadata(self) -> dict[str, str]:
         return {n: _port_text(p) for n, p in zip(self.names, self.ports)}
@@ -200,9 +203,9 @@ class McapObserver(Observer):
         if self.logs_step(t_ns, report is None):
             lt = self.t0 + t_ns
             for name, topic in self._outputs.items():
-                topic.channel.log(topic.record.encode(values[name][1]), log_time=lt)
+                topic.log(topic.record.encode(values[name][1]), lt)
             for name, (topic, idx) in self._inputs.items():
-                topic.channel.log(topic.record.encode(values[name][0][idx]), log_time=lt)
+                topic.log(topic.record.encode(values[name][0][idx]), lt)
             self._write_coupling(lt, report, [values[dst][0][k] for dst, k in self._coupled])
         self._iterations = []
         if report is not None and self._steps % self.flush_every_steps == 0:
@@ -218,7 +221,7 @@ class McapObserver(Observer):
         v[6:] = coupled_values
         earlier = self._iterations[:-1]  # the last iteration's residual is residual_norm / residual_ratio
         history = [[n for n, _ in earlier], [r for _, r in earlier]] if self.log_iterations else []
-        self._coupling.channel.log(self._coupling.record.encode(v, *history), log_time=lt)
+        self._coupling.log(self._coupling.record.encode(v, *history), lt)
 
     def on_iteration(self, t_ns, k, norm, ratio):
         self._iterations.append((norm, ratio))

@@ -286,6 +286,7 @@ class SceneObserver(Observer):
         self.mcap.write_metadata("fields/railway/display", {q.format(i=i): d.format(i=i) for q, d in DISPLAY_QUANTITIES
                                                             for i in range(1, n + 1)})
         self._initial = None
+        self._nan, self._zeros, self._static_default = np.full(n, np.nan), np.zeros(n), np.full(n, self.geometry.static_load_N)
         self._active = True
         self._track_written = False
 
@@ -313,8 +314,8 @@ class SceneObserver(Observer):
         name, idx = self._vehicle
         y = values[name][1]
         x, z = y[idx[:n]], y[idx[n:]]
-        nan = np.full(n, np.nan)
-        rail_z = self._outputs(values, self._rail, np.zeros(n))
+        nan = self._nan
+        rail_z = self._outputs(values, self._rail, self._zeros)
         penetration = self._outputs(values, self._penetration, nan)
         if initial:
             self._initial = (rail_z.copy(), penetration.copy())
@@ -327,7 +328,7 @@ class SceneObserver(Observer):
         if draw:
             self._next_ns = t_ns + self.every_ns
             F = self._outputs(values, self._contact, nan)
-            F_static = self._outputs(values, self._static, np.full(n, self.geometry.static_load_N))
+            F_static = self._outputs(values, self._static, self._static_default)
             self._tf.log(self.transforms(lt, x, z), log_time=lt)
             self._contact_scene.log(self.contact_scene(lt, x, rail_h, F, F_static), log_time=lt)
             self.messages_written += 2
