@@ -36,7 +36,7 @@ from orchestrator.mcap_log import McapObserver
 from orchestrator.scenario import load_scenario
 from railway.scene import scene_observers
 
-stop, log_path, extra = float(sys.argv[1]), sys.argv[2], sys.argv[3:]
+stop, log_path, timed, extra = float(sys.argv[1]), sys.argv[2], sys.argv[3] == "timed", sys.argv[4:]
 EVENTS = ("on_start", "on_step", "on_iteration", "on_log", "on_end", "close")
 
 class Timed:
@@ -73,7 +73,7 @@ observers = []
 if log_path:
     mcap = McapObserver(Path(log_path), scenario.log.flush_every_steps, scenario.log.iterations)
     observers = [mcap, *scene_observers(mcap, scenario)]
-s = run_scenario(scenario, [Phases(), *[Timed(o) for o in observers]])
+s = run_scenario(scenario, [Phases(), *[Timed(o) if timed else o for o in observers]])
 size = Path(log_path).stat().st_size if log_path else 0
 print(json.dumps({"wall": s.wall_seconds, "stepping": Phases.end[0] - Phases.first[0], "inside": s.seconds_inside_fmus,
                   "observers": Timed.spent, "stepping_cpu": Phases.end[1] - Phases.first[1], "observers_cpu": Timed.cpu,
@@ -81,10 +81,10 @@ print(json.dumps({"wall": s.wall_seconds, "stepping": Phases.end[0] - Phases.fir
 """
 
 
-def _child(tree: Path, stop: float, log: Path | None, *overrides: str) -> dict:
+def _child(tree: Path, stop: float, log: Path | None, timed: bool = False, *overrides: str) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree), OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
-    proc = subprocess.run([sys.executable, "-c", CHILD, str(stop), str(log) if log else "", *overrides], cwd=tree,
-                          env=env, capture_output=True, text=True, check=False)
+    proc = subprocess.run([sys.executable, "-c", CHILD, str(stop), str(log) if log else "", "timed" if timed else "",
+                           *overrides], cwd=tree, env=env, capture_output=True, text=True, check=False)
     if proc.returncode != 0:
         raise RuntimeError(f"run in {tree} failed:\n{proc.stderr[-3000:]}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
@@ -120,44 +120,45 @@ def main(argv=None) -> int:
             trees[f"baseline {args.baseline}"] = base
             for tree in trees.values():  # build the FMUs once, outside the timed runs
                 _child(tree, 0.001, None)
-        results = {(name, log): [] for name in trees for log in (False, True)}
+        variants = ("off", "on", "timed")  # no log; the log; the log with every observer event timed
+        results = {(name, v): [] for name in trees for v in variants}
         for r in range(args.runs):
             for name, tree in trees.items():
-                for log in (False, True):
-                    path = work / f"{name.replace(' ', '_')}_{r}.mcap" if log else None
-                    results[(name, log)].append(_child(tree, args.stop_time, path))
-                    if path is not None and r < args.runs - 1:
+                for v in variants:
+                    path = work / f"{name.replace(' ', '_')}_{r}_{v}.mcap" if v != "off" else None
+                    results[(name, v)].append(_child(tree, args.stop_time, path, v == "timed"))
+                    if path is not None and not (r == args.runs - 1 and v == "on"):
                         path.unlink()
         med = {k: {q: statistics.median(x[q] for x in v) for q in v[0]} for k, v in results.items()}
         print(f"default scenario, {args.stop_time} s simulated, medians of {args.runs} runs "
               f"(each variant in a fresh process, interleaved)")
-        print(f"{'tree':<22} {'log':<4} {'wall s':>7} {'stepping s':>10} {'in FMUs s':>9} {'observers s':>11} "
-              f"{'obs/stepping w/o log %':>22} {'stepping +%':>11} {'MB/sim s':>9}")
+        print(f"{'tree':<22} {'log':<4} {'wall s':>7} {'stepping s':>10} {'+%':>6} {'stepping CPU s':>14} {'+%':>6} "
+              f"{'in FMUs s':>9} {'MB/sim s':>9}")
         for name in trees:
-            off, on = med[(name, False)], med[(name, True)]
-            for log, m in ((False, off), (True, on)):
-                share = f"{100 * m['observers'] / off['stepping']:22.1f}" if log else f"{'':>22}"
-                extra = f"{100 * (m['stepping'] / off['stepping'] - 1):11.1f}" if log else f"{'':>11}"
-                print(f"{name:<22} {'on' if log else 'off':<4} {m['wall']:7.2f} {m['stepping']:10.2f} {m['inside']:9.2f} "
-                      f"{m['observers']:11.3f} {share} {extra} {m['bytes'] / args.stop_time / 1e6 if log else 0:9.2f}")
-        print("\nthe same in CPU time of the stepping thread (robust to other jobs on the machine; zstd's own "
-              "compression threads not counted)")
-        print(f"{'tree':<22} {'stepping CPU s (no log)':>23} {'observers CPU s':>15} {'obs/stepping %':>14}")
+            off = med[(name, "off")]
+            for v in ("off", "on"):
+                m = med[(name, v)]
+                plus = (f"{100 * (m['stepping'] / off['stepping'] - 1):6.1f}", f"{100 * (m['stepping_cpu'] / off['stepping_cpu'] - 1):6.1f}") if v == "on" else ("", "")
+                print(f"{name:<22} {v:<4} {m['wall']:7.2f} {m['stepping']:10.2f} {plus[0]:>6} {m['stepping_cpu']:14.2f} "
+                      f"{plus[1]:>6} {m['inside']:9.2f} {m['bytes'] / args.stop_time / 1e6 if v == 'on' else 0:9.2f}")
+        print("\ntime inside observer events (each event timed; the timers themselves add a few us per event)")
+        print(f"{'tree':<22} {'observers s':>11} {'% of stepping w/o log':>21} {'observers CPU s':>15} "
+              f"{'% of stepping CPU':>17}")
         for name in trees:
-            off, on = med[(name, False)], med[(name, True)]
-            print(f"{name:<22} {off['stepping_cpu']:23.2f} {on['observers_cpu']:15.3f} "
-                  f"{100 * on['observers_cpu'] / off['stepping_cpu']:14.1f}")
+            off, m = med[(name, "off")], med[(name, "timed")]
+            print(f"{name:<22} {m['observers']:11.3f} {100 * m['observers'] / off['stepping']:21.1f} "
+                  f"{m['observers_cpu']:15.3f} {100 * m['observers_cpu'] / off['stepping_cpu']:17.1f}")
         print("\nsize with decimation (this tree, one run each; log.every = N logs every N-th step)")
         print(f"{'log.every':>9} {'file MB':>8} {'MB/sim s':>9} {'wall s':>7} {'observers s':>11}")
         for every in (1, 10):
             path = work / f"every_{every}.mcap"
-            m = _child(ROOT, args.stop_time, path, f"log.every={every}")
+            m = _child(ROOT, args.stop_time, path, True, f"log.every={every}")
             print(f"{every:9d} {m['bytes'] / 1e6:8.2f} {m['bytes'] / args.stop_time / 1e6:9.2f} {m['wall']:7.2f} "
                   f"{m['observers']:11.3f}")
         print("\nreading a log with the TypeScript reader (decode every message; a viewer's load, roughly)")
         print(f"{'tree':<22} {'file MB':>8} {'read s':>7} {'peak MB':>8}")
         for name in trees:
-            log = work / f"{name.replace(' ', '_')}_{args.runs - 1}.mcap"
+            log = work / f"{name.replace(' ', '_')}_{args.runs - 1}_on.mcap"
             load = _viewer_load(log)
             size = log.stat().st_size / 1e6
             print(f"{name:<22} {size:8.2f} " + (f"{load[0]:7.2f} {load[1]:8.0f}" if load else "   (no node)"))

@@ -98,6 +98,25 @@ class FlatRecord:
                 parts += [tag, _varint(len(data)), data]
         return b"".join(parts)
 
+    def encode_many(self, rows: np.ndarray, series: list[list] | None = None) -> list[bytes]:
+        """The messages of many records at once: ``rows`` (n records, n fields) as for ``encode``, and per
+        record one list of arrays for the repeated fields (``series[k]``, or none)."""
+        k = len(rows)
+        out = np.empty((k, self.size), dtype=np.uint8)
+        out[:] = np.frombuffer(self.template, dtype=np.uint8)
+        for (idx, _), (_, start, n, stride, dt) in zip(self._views, self._groups):
+            view = np.ndarray((k, n), dtype=dt, buffer=out, offset=start, strides=(self.size, stride))
+            view[:] = rows[:, idx] != 0 if dt == "u1" else rows[:, idx]
+        data, size = out.tobytes(), self.size
+        messages = [data[j * size:(j + 1) * size] for j in range(k)]
+        if self.repeated and series is not None:
+            for j, lists in enumerate(series):
+                extra = [part for tag, seq in zip(self._repeated_tags, lists) if len(seq)
+                         for part in (tag, _varint(8 * len(seq)), np.asarray(seq, dtype="<f8").tobytes())]
+                if extra:
+                    messages[j] = b"".join([messages[j], *extra])
+        return messages
+
     def schema_data(self) -> bytes:
         """The serialised google.protobuf.FileDescriptorSet that describes the record."""
         from google.protobuf import descriptor_pb2

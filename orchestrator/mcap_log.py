@@ -35,6 +35,7 @@ from orchestrator.observers import Observer, PortInfo, RunInfo, RunSummary
 
 LEVELS = ("debug", "info", "warning", "error", "fatal")
 HISTORY_LINES = 1000  # /cosim/log/history keeps the first and the latest lines up to this many
+BATCH_STEPS = 100  # records encoded and written together (at most flush_every_steps)
 
 
 def sanitize(name: str) -> str:
@@ -79,10 +80,12 @@ COUPLING_PORTS = [PortInfo("iterations", "coupling iterations in the step", "1",
 HISTORY_FIELDS = ("earlier_residual_norm", "earlier_residual_ratio")  # the step's iterations before the last
 
 
-class _Topic:
-    """One flat-record channel: topic, record, the (instance, side, index) of each field's value."""
+class RecordChannel:
+    """One flat-record channel. Records are collected ``batch`` at a time and then encoded together and
+    written (``write``), so that the stepping loop only copies values; the observer writes what is
+    pending before every flush and at close."""
 
-    def __init__(self, ctx, topic: str, full_name: str, ports: list[PortInfo], repeated=()):
+    def __init__(self, ctx, topic: str, full_name: str, ports: list[PortInfo], repeated=(), batch: int = 100):
         import foxglove
 
         self.names = field_names(ports)
@@ -93,8 +96,26 @@ class _Topic:
                                                                       data=self.record.schema_data()),
                                         message_encoding="protobuf", context=ctx)
         base = getattr(self.channel, "base", None)  # the SDK's native channel: bytes in, no Python checks
-        self.log = (lambda data, lt: base.log(data, lt, None)) if base is not None else (
-            lambda data, lt: self.channel.log(data, log_time=lt))
+        self._log = base.log if base is not None else (lambda data, lt, sink: self.channel.log(data, log_time=lt))
+        self._rows = np.empty((max(batch, 1), len(ports)))
+        self._times: list[int] = []
+        self._series: list[list] = []
+
+    def add(self, values, log_time: int, series: list | None = None) -> None:
+        """Queue one record (values in field order; the repeated fields' arrays in ``series``)."""
+        self._rows[len(self._times)] = values
+        self._times.append(log_time)
+        self._series.append(series or [])
+        if len(self._times) == len(self._rows):
+            self.write()
+
+    def write(self) -> None:
+        """Encode and log every queued record."""
+        if self._times:
+            log = self._log
+            for data, lt in zip(self.record.encode_many(self._rows[:len(self._times)], self._series), self._times):
+                log(data, lt, None)
+            self._times, self._series = [], []
 
     def field_metadata(self) -> dict[str, str]:
         return {n: _port_text(p) for n, p in zip(self.names, self.ports)}
@@ -127,8 +148,9 @@ class McapObserver(Observer):
         self._ctx = foxglove.Context()
         self._writer = foxglove.open_mcap(str(self.path), allow_overwrite=True, context=self._ctx)
         self.t0, self.every, self.stop_ns, self.step_ns = info.t0_ns, max(int(info.log_every), 1), info.stop_ns, info.step_ns
-        self._outputs = {name: _Topic(self._ctx, instance_topic(name, "outputs"),
-                                      f"railcosim.{sanitize(name)}.outputs", inst.outputs)
+        batch = min(BATCH_STEPS, self.flush_every_steps)
+        self._outputs = {name: RecordChannel(self._ctx, instance_topic(name, "outputs"),
+                                      f"railcosim.{sanitize(name)}.outputs", inst.outputs, batch=batch)
                          for name, inst in info.instances.items()}
         # inputs the master sets to a value no output carries at the same point: logged once per source
         sources = {(dst, inp): (src, out) for src, out, dst, inp in info.connections}
@@ -147,11 +169,12 @@ class McapObserver(Observer):
                                 ports[src][out].unit if out in ports[src] else "", ports[src][out].type
                                 if out in ports[src] else "Real") for (src, out), (dst, k) in coupled.items()]
         self._coupled = list(coupled.values())
-        self._coupling = _Topic(self._ctx, "/cosim/coupling", "railcosim.coupling", COUPLING_PORTS + value_ports,
-                                HISTORY_FIELDS if self.log_iterations else ())
-        self._inputs = {name: (_Topic(self._ctx, instance_topic(name, "inputs"), f"railcosim.{sanitize(name)}.inputs",
-                                      [info.instances[name].inputs[k] for k in idx]), np.array(idx))
+        self._coupling = RecordChannel(self._ctx, "/cosim/coupling", "railcosim.coupling", COUPLING_PORTS + value_ports,
+                                HISTORY_FIELDS if self.log_iterations else (), batch=batch)
+        self._inputs = {name: (RecordChannel(self._ctx, instance_topic(name, "inputs"), f"railcosim.{sanitize(name)}.inputs",
+                                      [info.instances[name].inputs[k] for k in idx], batch=batch), np.array(idx))
                         for name, idx in untimed.items()}
+        self._topics = [*self._outputs.values(), self._coupling, *(t for t, _ in self._inputs.values())]
         self._nonconverged = 0
         self._coupling_values = np.zeros(len(COUPLING_PORTS) + len(self._coupled))
         self._log = LogChannel("/cosim/log", context=self._ctx)
@@ -172,7 +195,7 @@ class McapObserver(Observer):
         })
         w.write_metadata("wiring", {f"{dst}.{inp}": f"{src}.{out} {info.input_timing.get((dst, inp), 'untimed')}"
                                     for src, out, dst, inp in info.connections})
-        for t in [*self._outputs.values(), self._coupling, *(t for t, _ in self._inputs.values())]:
+        for t in self._topics:
             w.write_metadata(f"fields{t.topic}", t.field_metadata())
         name = Path(info.scenario_file).name or "scenario.toml"
         if name.endswith(".ssp"):  # the scenario text of an SSP is its SystemStructure.ssd
@@ -188,9 +211,13 @@ class McapObserver(Observer):
             w.attach(log_time=info.t0_ns, create_time=now, name=f"{name}/modelDescription.xml",
                      media_type="application/xml", data=inst.model_description_xml)
 
-    def write_metadata(self, name: str, data: dict[str, str]) -> None:
-        """A metadata record from another observer writing into this file (e.g. its fields/<topic> texts)."""
-        self._writer.write_metadata(name, data)
+    def record_channel(self, topic: str, full_name: str, ports: list[PortInfo], batch: int = BATCH_STEPS) -> RecordChannel:
+        """A flat-record channel for another observer writing into this file (railway.scene's display): its
+        ``fields<topic>`` metadata is written now, its queued records before every flush and at close."""
+        channel = RecordChannel(self._ctx, topic, full_name, ports, batch=min(batch, self.flush_every_steps))
+        self._writer.write_metadata(f"fields{topic}", channel.field_metadata())
+        self._topics.append(channel)
+        return channel
 
     def logs_step(self, t_ns: int, initial: bool) -> bool:
         """Whether the point at t_ns is logged: the initial point, every ``every``-th step, the last one."""
@@ -203,13 +230,18 @@ class McapObserver(Observer):
         if self.logs_step(t_ns, report is None):
             lt = self.t0 + t_ns
             for name, topic in self._outputs.items():
-                topic.log(topic.record.encode(values[name][1]), lt)
+                topic.add(values[name][1], lt)
             for name, (topic, idx) in self._inputs.items():
-                topic.log(topic.record.encode(values[name][0][idx]), lt)
+                topic.add(values[name][0][idx], lt)
             self._write_coupling(lt, report, [values[dst][0][k] for dst, k in self._coupled])
         self._iterations = []
         if report is not None and self._steps % self.flush_every_steps == 0:
+            self._write_pending()
             self._writer.flush()
+
+    def _write_pending(self) -> None:
+        for topic in self._topics:
+            topic.write()
 
     def _write_coupling(self, lt: int, report, coupled_values) -> None:
         v = self._coupling_values
@@ -220,8 +252,8 @@ class McapObserver(Observer):
                      report.relaxation, self._nonconverged)
         v[6:] = coupled_values
         earlier = self._iterations[:-1]  # the last iteration's residual is residual_norm / residual_ratio
-        history = [[n for n, _ in earlier], [r for _, r in earlier]] if self.log_iterations else []
-        self._coupling.log(self._coupling.record.encode(v, *history), lt)
+        history = [[n for n, _ in earlier], [r for _, r in earlier]] if self.log_iterations and earlier else None
+        self._coupling.add(v, lt, history)
 
     def on_iteration(self, t_ns, k, norm, ratio):
         self._iterations.append((norm, ratio))
@@ -260,7 +292,9 @@ class McapObserver(Observer):
         self._iterations = []
 
     def close(self) -> None:
-        self._write_failed_step()
+        if self._writer is not None:
+            self._write_failed_step()
+            self._write_pending()
         writer, self._writer = self._writer, None
         if writer is not None:
             writer.close()

@@ -64,7 +64,7 @@ from foxglove.messages import (
     Vector3,
 )
 
-from orchestrator.observers import Observer, RunInfo
+from orchestrator.observers import Observer, PortInfo, RunInfo
 
 N_WHEELS = 4
 RAIL_HEIGHT_M = 0.172  # UIC60
@@ -164,6 +164,8 @@ def _quat(roll: float = 0.0, pitch: float = 0.0, yaw: float = 0.0) -> Quaternion
 
 
 _IDENTITY = _quat()
+_HEAD_SIZE = Vector3(x=0.3, y=RAIL_HEAD_WIDTH_M + 0.004, z=0.02)  # a piece of rail head under a wheel
+_HEAD_COLOR = Color(r=0.85, g=0.87, b=0.9, a=1.0)
 _UP = _quat(pitch=-math.pi / 2)  # an arrow's +x turned to +z
 
 
@@ -231,10 +233,10 @@ def _find(info: RunInfo, n_wheels: int, *ports: str) -> tuple[str, list[int]] | 
     return None
 
 
-DISPLAY_QUANTITIES = (("wheel_{i}_height_um", "wheel {i} contact-point height from the static equilibrium [um], downward"),
-                      ("rail_{i}_height_um", "rail under wheel {i}: height from the initial static equilibrium [um]"),
-                      ("wheel_{i}_penetration_change_um", "contact penetration of wheel {i} minus its initial value [um]"),
-                      ("wheel_{i}_dip_um", "rail irregularity depth under wheel {i} [um], a dip positive"))
+DISPLAY_QUANTITIES = (("wheel_{i}_height", "wheel {i} contact-point height from the static equilibrium, downward"),
+                      ("rail_{i}_height", "rail height under wheel {i} from the initial static equilibrium, downward"),
+                      ("wheel_{i}_penetration_change", "contact penetration of wheel {i} minus its initial value"),
+                      ("wheel_{i}_dip", "rail irregularity depth under wheel {i}, a dip positive"))  # all in um
 
 
 class SceneObserver(Observer):
@@ -258,10 +260,7 @@ class SceneObserver(Observer):
 
     # -- events -------------------------------------------------------------------------------------
     def on_start(self, info: RunInfo) -> None:
-        import foxglove
         from foxglove.channels import FrameTransformsChannel, SceneUpdateChannel
-
-        from orchestrator.flat_record import Field, FlatRecord
 
         ctx = self.mcap.context
         if ctx is None:
@@ -278,13 +277,9 @@ class SceneObserver(Observer):
         self._static = _find(info, n, "wheel[{i}].Fz_static")
         self._penetration = _find(info, n, "wheel[{i}].penetration")
         self._dip = _find(info, n, "wheel[{i}].irregularity")
-        self.display_fields = [q.format(i=i) for q, _ in DISPLAY_QUANTITIES for i in range(1, n + 1)]
-        self._display = FlatRecord("railway.display", [Field(f) for f in self.display_fields])
-        self._display_channel = foxglove.Channel("/railway/display", schema=foxglove.Schema(
-            name="railway.display", encoding="protobuf", data=self._display.schema_data()),
-            message_encoding="protobuf", context=ctx)
-        self.mcap.write_metadata("fields/railway/display", {q.format(i=i): d.format(i=i) for q, d in DISPLAY_QUANTITIES
-                                                            for i in range(1, n + 1)})
+        self._display = self.mcap.record_channel("/railway/display", "railway.display", [
+            PortInfo(q.format(i=i), d.format(i=i), "um") for q, d in DISPLAY_QUANTITIES for i in range(1, n + 1)])
+        self.display_fields = self._display.names
         self._initial = None
         self._nan, self._zeros, self._static_default = np.full(n, np.nan), np.zeros(n), np.full(n, self.geometry.static_load_N)
         self._active = True
@@ -324,7 +319,7 @@ class SceneObserver(Observer):
             self._next_display_ns = t_ns + self.display_every_ns
             display = np.concatenate([z * 1e6, rail_h * 1e6, (penetration - self._initial[1]) * 1e6,
                                       self._outputs(values, self._dip, nan) * 1e6])
-            self._display_channel.log(self._display.encode(np.round(display, 3)), log_time=lt)
+            self._display.add(np.round(display, 3), lt)
         if draw:
             self._next_ns = t_ns + self.every_ns
             F = self._outputs(values, self._contact, nan)
@@ -444,24 +439,20 @@ class SceneObserver(Observer):
     def contact_scene(self, lt: int, x: np.ndarray, rail_height: np.ndarray, F: np.ndarray,
                       F_static: np.ndarray) -> SceneUpdate:
         """Rail head pieces under the wheels and the contact-force arrows drawn up from them (world)."""
-        g = self.geometry
+        y0 = self.geometry.half_gauge_m
         x, rail_height, F, F_static = x.tolist(), rail_height.tolist(), F.tolist(), F_static.tolist()
         arrows, heads = [], []
-        head_color = _color(0.85, 0.87, 0.9)
         for i in range(len(x)):
-            side = -1 if i % 2 == 0 else 1  # odd wheels (1, 3, ...) right (y < 0)
-            z_head = self.rail_head_z(float(rail_height[i]))
+            y = -y0 if i % 2 == 0 else y0  # odd wheels (1, 3, ...) right (y < 0)
+            z_head = self.rail_head_z(rail_height[i])
             dev = min(max((F[i] - F_static[i]) / 10e3, -1.0), 1.0) if math.isfinite(F[i]) else 0.0
-            color = _color(0.5 + 0.5 * dev, 0.5 - 0.3 * abs(dev), 0.5 - 0.5 * dev)  # blue - grey - red
-            length = self.arrow_length(float(F[i]), float(F_static[i]))
-            heads.append(_cube(float(x[i]), side * g.half_gauge_m, z_head - 0.01, 0.3, RAIL_HEAD_WIDTH_M + 0.004, 0.02,
-                               head_color))
+            length = self.arrow_length(F[i], F_static[i])
+            heads.append(CubePrimitive(pose=_pose(x[i], y, z_head - 0.01), size=_HEAD_SIZE, color=_HEAD_COLOR))
             arrows.append(ArrowPrimitive(
-                pose=_pose(float(x[i]), side * g.half_gauge_m, z_head, orientation=_UP),
-                shaft_length=0.75 * length, shaft_diameter=0.035, head_length=0.25 * length, head_diameter=0.08,
-                color=color))
-        meta = {f"wheel_{i + 1}_Fz_N": f"{float(F[i]):.1f}" for i in range(len(x))}  # the scales: /scene/vehicle
-        return SceneUpdate(deletions=[], entities=[_entity(lt, "world", "contact", False, meta, arrows=arrows,
+                pose=_pose(x[i], y, z_head, orientation=_UP), shaft_length=0.75 * length, shaft_diameter=0.035,
+                head_length=0.25 * length, head_diameter=0.08,
+                color=_color(0.5 + 0.5 * dev, 0.5 - 0.3 * abs(dev), 0.5 - 0.5 * dev)))  # blue - grey - red
+        return SceneUpdate(deletions=[], entities=[_entity(lt, "world", "contact", False, {}, arrows=arrows,
                                                            cubes=heads)])
 
 

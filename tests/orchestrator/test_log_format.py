@@ -98,3 +98,12 @@ def test_flat_record_is_a_protobuf_message_of_typed_fields():
     flat = FlatRecord("railcosim.test.flat", fields)
     assert np.array_equal(flat.decode_many([flat.encode(values)])[0][30:], values[30:], equal_nan=True)
     assert FlatRecord.from_schema("railcosim.test.flat", flat.schema_data()).template == flat.template
+
+
+def test_many_records_encode_as_one_at_a_time():
+    fields = [Field("a"), Field("n", "Integer"), Field("b", "Boolean"), Field("c")]
+    record = FlatRecord("railcosim.test.batch", fields, repeated=("h",))
+    rows = np.array([[1.5, 3, 1, -2.0], [math.nan, -7, 0, 5e-324], [0.0, 0, 1, math.inf]])
+    series = [[[1.0, 2.0]], [], [[]]]
+    expected = [record.encode(row, *s) for row, s in zip(rows, series)]
+    assert record.encode_many(rows, series) == expected
