@@ -80,6 +80,33 @@ COUPLING_PORTS = [PortInfo("iterations", "coupling iterations in the step", "1",
 HISTORY_FIELDS = ("earlier_residual_norm", "earlier_residual_ratio")  # the step's iterations before the last
 
 
+def split_inputs(info: RunInfo) -> tuple[dict[tuple[str, str], tuple[str, int]], dict[str, list[int]]]:
+    """Which inputs the log must carry. ``coupled``: source output -> (target instance, input index) of
+    the first input fed by it whose value is not the same-point output (ITERATE, PREVIOUS): logged once,
+    in /cosim/coupling. ``untimed``: instance -> indices of inputs with no stated timing: logged on the
+    instance's inputs topic. Inputs with timing SAME are not logged at all."""
+    sources = {(dst, inp): (src, out) for src, out, dst, inp in info.connections}
+    coupled: dict[tuple[str, str], tuple[str, int]] = {}
+    untimed: dict[str, list[int]] = {}
+    for name, inst in info.instances.items():
+        for k, p in enumerate(inst.inputs):
+            timing = info.input_timing.get((name, p.name))
+            if timing is None or (name, p.name) not in sources:
+                untimed.setdefault(name, []).append(k)
+            elif timing != SAME:
+                coupled.setdefault(sources[(name, p.name)], (name, k))
+    return coupled, untimed
+
+
+def _coupling_port(info: RunInfo, src: str, out: str) -> PortInfo:
+    """The /cosim/coupling field of the value set on the inputs fed by ``src.out`` (its unit and type)."""
+    port = next((p for p in info.instances[src].outputs if p.name == out), PortInfo(out, "", ""))
+    timings = sorted({info.input_timing[(d, i)] for s, o, d, i in info.connections if (s, o) == (src, out)
+                      and (d, i) in info.input_timing} - {SAME})
+    return PortInfo(f"{src}.{out}", f"value set on the inputs fed by {src}.{out} ({', '.join(timings)})", port.unit,
+                    port.type)
+
+
 class RecordChannel:
     """One flat-record channel. Records are collected ``batch`` at a time and then encoded together and
     written (``write``), so that the stepping loop only copies values; the observer writes what is
@@ -150,29 +177,16 @@ class McapObserver(Observer):
         self.t0, self.every, self.stop_ns, self.step_ns = info.t0_ns, max(int(info.log_every), 1), info.stop_ns, info.step_ns
         batch = min(BATCH_STEPS, self.flush_every_steps)
         self._outputs = {name: RecordChannel(self._ctx, instance_topic(name, "outputs"),
-                                      f"railcosim.{sanitize(name)}.outputs", inst.outputs, batch=batch)
+                                             f"railcosim.{sanitize(name)}.outputs", inst.outputs, batch=batch)
                          for name, inst in info.instances.items()}
-        # inputs the master sets to a value no output carries at the same point: logged once per source
-        sources = {(dst, inp): (src, out) for src, out, dst, inp in info.connections}
-        coupled: dict[tuple[str, str], tuple[str, int]] = {}  # source output -> (target, input index) to read
-        untimed: dict[str, list[int]] = {}
-        for name, inst in info.instances.items():
-            for k, p in enumerate(inst.inputs):
-                timing = info.input_timing.get((name, p.name))
-                if timing is None or (name, p.name) not in sources:
-                    untimed.setdefault(name, []).append(k)
-                elif timing != SAME:
-                    coupled.setdefault(sources[(name, p.name)], (name, k))
-        ports = {name: {p.name: p for p in inst.outputs} for name, inst in info.instances.items()}
-        value_ports = [PortInfo(f"{src}.{out}", f"value set on the inputs fed by {src}.{out} "
-                                f"({info.input_timing[(dst, info.instances[dst].inputs[k].name)]})",
-                                ports[src][out].unit if out in ports[src] else "", ports[src][out].type
-                                if out in ports[src] else "Real") for (src, out), (dst, k) in coupled.items()]
+        coupled, untimed = split_inputs(info)
         self._coupled = list(coupled.values())
-        self._coupling = RecordChannel(self._ctx, "/cosim/coupling", "railcosim.coupling", COUPLING_PORTS + value_ports,
-                                HISTORY_FIELDS if self.log_iterations else (), batch=batch)
-        self._inputs = {name: (RecordChannel(self._ctx, instance_topic(name, "inputs"), f"railcosim.{sanitize(name)}.inputs",
-                                      [info.instances[name].inputs[k] for k in idx], batch=batch), np.array(idx))
+        self._coupling = RecordChannel(self._ctx, "/cosim/coupling", "railcosim.coupling",
+                                       COUPLING_PORTS + [_coupling_port(info, src, out) for src, out in coupled],
+                                       HISTORY_FIELDS if self.log_iterations else (), batch=batch)
+        self._inputs = {name: (RecordChannel(self._ctx, instance_topic(name, "inputs"),
+                                             f"railcosim.{sanitize(name)}.inputs",
+                                             [info.instances[name].inputs[k] for k in idx], batch=batch), np.array(idx))
                         for name, idx in untimed.items()}
         self._topics = [*self._outputs.values(), self._coupling, *(t for t, _ in self._inputs.values())]
         self._nonconverged = 0
