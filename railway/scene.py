@@ -386,7 +386,7 @@ class SceneObserver(Observer):
                   f"heights x{self.vertical_scale:g} from the static equilibrium")
         # over the bogie and clear of the crack label (CRACK_LABEL_HEIGHT_M) when the bogie passes the crack
         entities = [frame, _entity(lt, "bogie", "legend", True, meta, texts=[_text(0.0, 0.0, 1.1, legend, 13.0)])]
-        wheel_color, axle_color, mark_color = _color(0.3, 0.3, 0.32, 0.45), _color(0.5, 0.5, 0.52), _color(1.0, 0.85, 0.1)
+        wheel_color, axle_color, mark_color = _color(0.3, 0.3, 0.32, 0.35), _color(0.5, 0.5, 0.52), _color(1.0, 0.85, 0.1)
         d = 2 * g.wheel_radius_m
         for k in range(1, self.n // 2 + 1):
             cylinders = [_cylinder_y(0.0, 0.0, 0.0, 0.18, 2 * g.half_gauge_m + 0.4, axle_color)]
