@@ -11,6 +11,19 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import pytest  # noqa: E402
 
 
+@pytest.fixture(scope="session", autouse=True)
+def isolated_compliance_cache(tmp_path_factory):
+    """The Part I compliance cache of this session: a fresh folder, never the user's ~/.cache."""
+    root = tmp_path_factory.mktemp("railcosim_cache")
+    old = os.environ.get("RAILCOSIM_CACHE_DIR")
+    os.environ["RAILCOSIM_CACHE_DIR"] = str(root)
+    yield root
+    if old is None:
+        os.environ.pop("RAILCOSIM_CACHE_DIR", None)
+    else:
+        os.environ["RAILCOSIM_CACHE_DIR"] = old
+
+
 @pytest.fixture(scope="session")
 def built_fmus():
     """name -> path of every built-in FMU, built if stale."""

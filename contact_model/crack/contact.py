@@ -55,8 +55,9 @@ class Problem:
 class Solution:
     """Forces (N/m), approach δ (m), rigid shift Δρ (m), gaps/slips (m), status and iteration count.
 
-    stick: True where the surface node sticks (in contact), slip: True where it slides;
-    crack_closed: True where the crack pair is in contact.
+    stick: True where the surface node sticks (in contact), slip: True where it slides; slip_sign: ±1 on
+    slip nodes with q = μ p · slip_sign, 0 elsewhere; crack_closed: True where the crack pair is in contact;
+    crack_stick, crack_slip_sign likewise for the faces.
     """
 
     p: np.ndarray
@@ -73,6 +74,8 @@ class Solution:
     slip: np.ndarray
     crack_closed: np.ndarray
     crack_stick: np.ndarray
+    slip_sign: np.ndarray
+    crack_slip_sign: np.ndarray
     iterations: int
 
 
@@ -146,15 +149,20 @@ def _solve_sets(prob: Problem, contact, stick, sgn, closed, cstick, csgn):
 
 
 def solve(prob: Problem, contact: np.ndarray, stick: np.ndarray, closed: np.ndarray,
-          cstick: np.ndarray | None = None, max_iterations: int = 60) -> Solution:
+          cstick: np.ndarray | None = None, max_iterations: int = 60,
+          sign: np.ndarray | None = None, crack_sign: np.ndarray | None = None) -> Solution:
     """Solve one step starting from the given sets (e.g. those of the previous position).
+
+    ``sign``, ``crack_sign``: starting slip directions (the previous position's ``slip_sign`` and
+    ``crack_slip_sign``; 0 = unknown, found by the first iteration). They only choose where the iteration
+    starts; the settled sets are checked against the complementarity conditions either way.
 
     The complementarity parameter is c = 1/diag(A); should the sets cycle, the iteration restarts from
     the given sets with c scaled by 4, 1/4 and 16 (the solution does not depend on c). Raises
     ContactError when no attempt settles within ``max_iterations`` iterations.
     """
     for c_scale in (1.0, 4.0, 0.25, 16.0):
-        sol = _iterate(prob, contact, stick, closed, cstick, max_iterations, c_scale)
+        sol = _iterate(prob, contact, stick, closed, cstick, max_iterations, c_scale, sign, crack_sign)
         if sol is not None:
             return sol
     raise ContactError(f"active-set iteration did not settle in {max_iterations} iterations for any "
@@ -162,14 +170,15 @@ def solve(prob: Problem, contact: np.ndarray, stick: np.ndarray, closed: np.ndar
                        "at the start)")
 
 
-def _iterate(prob: Problem, contact, stick, closed, cstick, max_iterations: int, c_scale: float) -> Solution | None:
+def _iterate(prob: Problem, contact, stick, closed, cstick, max_iterations: int, c_scale: float,
+             sign=None, crack_sign=None) -> Solution | None:
     ns, nc = prob.ns, prob.nc
     contact = contact.copy()
     stick = stick.copy() & contact
     closed = closed.copy()
     cstick = np.zeros(nc, dtype=bool) if cstick is None or prob.mu_faces == 0 else cstick & closed
-    sgn = np.zeros(ns)
-    csgn = np.zeros(nc)
+    sgn = np.zeros(ns) if sign is None else np.asarray(sign, dtype=float).copy()
+    csgn = np.zeros(nc) if crack_sign is None or prob.mu_faces == 0 else np.asarray(crack_sign, dtype=float).copy()
     for it in range(1, max_iterations + 1):
         if not contact.any():
             contact[np.argmin(prob.gap_surface)] = True
@@ -181,7 +190,9 @@ def _iterate(prob: Problem, contact, stick, closed, cstick, max_iterations: int,
                 and (prob.mu_faces == 0 or np.array_equal(new[5][closed & ~cstick], csgn[closed & ~cstick])))
         if same:
             h, dv, g, dw, _zeta, _pt = new[6]
+            slip, cslip = contact & ~stick, closed & ~cstick
             return Solution(f[:ns], f[ns:2 * ns], f[2 * ns:2 * ns + nc], f[2 * ns + nc:], float(delta), float(drho),
-                            h, dv, g, dw, stick.copy(), contact & ~stick, closed.copy(), cstick.copy(), it)
+                            h, dv, g, dw, stick.copy(), slip, closed.copy(), cstick.copy(),
+                            np.where(slip, sgn, 0.0), np.where(cslip, csgn, 0.0), it)
         contact, stick, sgn, closed, cstick, csgn = new[0], new[1], new[2], new[3], new[4], new[5]
     return None

@@ -3,7 +3,9 @@
 Generalised forces: a contact quantity (surface normal/tangential force at a node, crack-pair normal/
 tangential force) is a column of a sparse operator B (n_dofs × n_gen) mapping it to nodal forces; its
 conjugate generalised displacement is Bᵀu. The compliance matrix is C = Bᵀ K⁻¹ B (m/(N/m) = m²/N per unit
-thickness), computed once from one factorisation of the clamped stiffness by block right-hand-side solves.
+thickness), computed once per model: with CHOLMOD (scikit-sparse, when installed) as WᵀW, W = L⁻¹PB by
+sparse forward solves, otherwise with SuperLU by block right-hand-side solves (:func:`compliance`).
+:func:`rail_compliance` is the whole chain for one rail mesh.
 
 Sign conventions (rail, z up): surface normal force p pushes the rail down (column −e_z), its conjugate is
 the downward surface displacement; surface tangential force q acts along +x. Crack pair: normal force λ
@@ -33,7 +35,8 @@ def single_threaded_blas():
         from threadpoolctl import threadpool_limits
     except ImportError:
         return contextlib.nullcontext()
-    import scipy.linalg  # noqa: F401  (load every BLAS the solves use before limiting them)
+    # load every BLAS the solves use before limiting them
+    import scipy.linalg
     import scipy.sparse.linalg  # noqa: F401
 
     return threadpool_limits(1, user_api="blas")
@@ -106,23 +109,145 @@ def factorise(model: Model) -> Factorised:
     from scipy.sparse.linalg import splu
 
     t0 = time.perf_counter()
-    free = np.setdiff1d(np.arange(model.n_dofs), model.fixed)
+    free = free_dofs(model)
     Kff = model.K[free][:, free].tocsc()
     lu = splu(Kff, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
     return Factorised(lu, free, model.n_dofs, time.perf_counter() - t0)
 
 
-def compliance(fac: Factorised, B: sp.spmatrix, block: int = 96) -> np.ndarray:
-    """C = Bᵀ K⁻¹ B (dense, symmetrised) by block solves of ``block`` right-hand sides at a time."""
-    Bf = sp.csc_matrix(B)[fac.free]
+def free_dofs(model: Model) -> np.ndarray:
+    """Indices of the dofs that are not clamped, ascending."""
+    return np.setdiff1d(np.arange(model.n_dofs), model.fixed)
+
+
+FACTORISATIONS = ("cholmod", "superlu")
+FACTORISATION_NAMES = {
+    "cholmod": "CHOLMOD supernodal Cholesky (scikit-sparse), sparse forward solves",
+    "superlu": "SuperLU sparse LU, block solves (scipy)",
+}
+
+
+def cholmod_available() -> bool:
+    """True when scikit-sparse's CHOLMOD binding imports (it needs SuiteSparse's libcholmod)."""
+    try:
+        import sksparse.cholmod  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def resolve_factorisation(name: str) -> str:
+    """'auto' -> 'cholmod' if available else 'superlu'; 'cholmod' without scikit-sparse is a ValueError."""
+    if name == "auto":
+        return "cholmod" if cholmod_available() else "superlu"
+    if name not in FACTORISATIONS:
+        raise ValueError(f"factorisation {name!r}: expected auto, {' or '.join(FACTORISATIONS)}")
+    if name == "cholmod" and not cholmod_available():
+        raise ValueError("factorisation 'cholmod' needs scikit-sparse (pip install -e \".[cholmod]\" after "
+                         "apt-get install libsuitesparse-dev); use 'auto' or 'superlu'")
+    return name
+
+
+@dataclasses.dataclass
+class Compliance:
+    """C = Bᵀ K⁻¹ B (m²/N per unit thickness, dense, symmetric), the factorisation that computed it and
+    the seconds of its two stages ('factorisation', 'compliance')."""
+
+    C: np.ndarray
+    factorisation: str
+    seconds: dict
+
+
+def compliance(model: Model, B: sp.spmatrix, factorisation: str = "auto") -> Compliance:
+    """Compliance of the generalised forces B (n_dofs × n) of a clamped model.
+
+    ``factorisation``: 'cholmod' (sparse forward solves, see :func:`_cholmod_compliance`), 'superlu'
+    (one LU, block solves of 96 right-hand sides) or 'auto' (CHOLMOD when scikit-sparse is installed).
+    Both give the same matrix to round-off.
+    """
+    method = resolve_factorisation(factorisation)
+    free = free_dofs(model)
+    Bf = sp.csc_matrix(B)[free]
+    if method == "cholmod":
+        C, seconds = _cholmod_compliance(model.K[free][:, free].tocsc(), Bf.tocsc())
+    else:
+        C, seconds = _superlu_compliance(factorise(model), Bf)
+    return Compliance(C, method, seconds)
+
+
+def _superlu_compliance(fac: Factorised, Bf: sp.csc_matrix, block: int = 96) -> tuple[np.ndarray, dict]:
+    t0 = time.perf_counter()
     BfT = Bf.T.tocsr()
-    n = B.shape[1]
+    n = Bf.shape[1]
     C = np.empty((n, n))
     for j0 in range(0, n, block):
         j1 = min(n, j0 + block)
         X = fac.lu.solve(np.asfortranarray(Bf[:, j0:j1].toarray()))
         C[:, j0:j1] = BfT @ X
-    return 0.5 * (C + C.T)
+    C = 0.5 * (C + C.T)
+    return C, {"factorisation": fac.seconds, "compliance": time.perf_counter() - t0}
+
+
+def _cholmod_compliance(Kff: sp.csc_matrix, Bf: sp.csc_matrix, block: int = 64) -> tuple[np.ndarray, dict]:
+    """C = WᵀW with W = L⁻¹ P B, from CHOLMOD's supernodal Cholesky L Lᵀ = P K Pᵀ (METIS ordering).
+
+    W is sparse: column j is nonzero only on the elimination-tree ancestors of the rows P B[:, j] loads
+    (≈2 % of the dofs here). Columns are taken in blocks of ``block`` whose loaded rows lie close in the
+    tree; each block's forward solve runs on the principal submatrix of L over the ancestors of its
+    loaded rows (closed under ancestors, so it is lower triangular and exact), dense, and the products
+    WᵀW are formed block by block over the rows two blocks share.
+    """
+    from scipy.linalg import solve_triangular
+    from sksparse.cholmod import CholmodNotInstalledError, cholesky
+
+    t0 = time.perf_counter()
+    try:
+        factor = cholesky(Kff, mode="supernodal", ordering_method="metis")
+    except CholmodNotInstalledError:  # SuiteSparse built without METIS
+        factor = cholesky(Kff, mode="supernodal", ordering_method="amd")
+    L = sp.csc_matrix(factor.L())
+    L.sort_indices()
+    PB = sp.csc_matrix(factor.apply_P(Bf))
+    PB.sort_indices()
+    t1 = time.perf_counter()
+    N, n = PB.shape
+    counts = np.diff(L.indptr)
+    parent = np.where(counts > 1, L.indices[np.minimum(L.indptr[:-1] + 1, L.nnz - 1)], -1)
+    first_row = np.array([PB.indices[PB.indptr[j]] if PB.indptr[j + 1] > PB.indptr[j] else N for j in range(n)])
+    order = np.argsort(first_row, kind="stable")
+    blocks = []
+    for cols in (order[i:i + block] for i in range(0, n, block)):
+        Bg = PB[:, cols].tocoo()
+        rows = _ancestors(parent, Bg.row)
+        local = np.full(N, -1, dtype=np.int64)
+        local[rows] = np.arange(len(rows))
+        Lg = L[:, rows]
+        Lg = sp.csc_matrix((Lg.data, local[Lg.indices], Lg.indptr), shape=(len(rows), len(rows))).toarray()
+        rhs = np.zeros((len(rows), len(cols)))
+        rhs[local[Bg.row], Bg.col] = Bg.data
+        blocks.append((cols, rows, solve_triangular(Lg, rhs, lower=True, check_finite=False)))
+    C = np.empty((n, n))
+    for a, (ca, ra, Wa) in enumerate(blocks):
+        for cb, rb, Wb in blocks[a:]:
+            _, ia, ib = np.intersect1d(ra, rb, assume_unique=True, return_indices=True)
+            X = Wa[ia].T @ Wb[ib]
+            C[np.ix_(ca, cb)] = X
+            C[np.ix_(cb, ca)] = X.T
+    C = 0.5 * (C + C.T)
+    return C, {"factorisation": t1 - t0, "compliance": time.perf_counter() - t1}
+
+
+def _ancestors(parent: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """Sorted union of ``rows`` and all their ancestors in the elimination tree ``parent`` (−1 = root)."""
+    seen = np.zeros(len(parent), dtype=bool)
+    current = np.unique(rows)
+    seen[current] = True
+    while current.size:
+        current = parent[current]
+        current = np.unique(current[current >= 0])
+        current = current[~seen[current]]
+        seen[current] = True
+    return np.flatnonzero(seen)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -238,3 +363,56 @@ def nodal_pressure(forces: np.ndarray, h: float) -> np.ndarray:
                 vals.append(me[i, j])
     M = sp.csc_matrix((vals, (rows, cols)), shape=(n, n))
     return spsolve(M, np.asarray(forces, dtype=float))
+
+
+@dataclasses.dataclass
+class RailCompliance:
+    """Compliance of one rail model over [surface p (ns), surface q (ns), crack λ (nc), crack τ (nc)].
+
+    x: contact-path node positions (m); crack_s, crack_r: face pairs' distances from the mouth and to the
+    tip (m, empty for the tied rail); factorisation: the method that computed C; seconds: the stages of
+    this run ('assembly', 'factorisation', 'compliance', or 'cache' when C was read from the cache).
+    """
+
+    x: np.ndarray
+    C: np.ndarray
+    crack_s: np.ndarray
+    crack_r: np.ndarray
+    n_dofs: int
+    factorisation: str
+    seconds: dict
+
+    @property
+    def ns(self) -> int:
+        return len(self.x)
+
+    @property
+    def nc(self) -> int:
+        return len(self.crack_s)
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """The fields as named arrays (for the compliance cache); inverse of :meth:`from_arrays`."""
+        return {"x": self.x, "C": self.C, "crack_s": self.crack_s, "crack_r": self.crack_r,
+                "n_dofs": np.array(self.n_dofs), "factorisation": np.array(self.factorisation)}
+
+    @classmethod
+    def from_arrays(cls, a: dict[str, np.ndarray], seconds: dict) -> RailCompliance:
+        return cls(a["x"], a["C"], a["crack_s"], a["crack_r"], int(a["n_dofs"]), str(a["factorisation"]), seconds)
+
+
+def rail_compliance(rail: RailMesh, E: float, nu: float, factorisation: str = "auto") -> RailCompliance:
+    """Assemble (base clamped) and compute the compliance of one rail mesh (E in Pa)."""
+    t0 = time.perf_counter()
+    base = np.flatnonzero(np.isclose(rail.mesh.p[1], -rail.depth))
+    model = assemble(rail.mesh, E, nu, base)
+    surf = surface_nodes(model, rail)
+    if rail.cracked:
+        pairs = crack_pairs(model, rail)
+        B = sp.hstack([surf.B, pairs.B]).tocsc()
+        s, r = pairs.s, pairs.r
+    else:
+        B, s, r = surf.B, np.zeros(0), np.zeros(0)
+    t1 = time.perf_counter()
+    comp = compliance(model, B, factorisation)
+    return RailCompliance(surf.x, comp.C, s, r, model.n_dofs, comp.factorisation,
+                          {"assembly": t1 - t0, **comp.seconds})

@@ -13,87 +13,115 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from typing import Callable
+from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
-import scipy.sparse as sp
 
-from . import contact, fe, geometry, sif
+from . import cache, contact, fe, geometry, sif, wheel
 from .config import CrackConfig
-from .wheel import RimKernel, rim_kernel
+from .wheel import RimKernel
 
 VARIANTS = ("closed", "gap")
 
 
 @dataclasses.dataclass
-class RailCompliance:
-    """Compliance of one rail model over [surface p (ns), surface q (ns), crack λ (nc), crack τ (nc)]."""
-
-    x: np.ndarray
-    C: np.ndarray
-    crack_s: np.ndarray
-    crack_r: np.ndarray
-    n_dofs: int
-    seconds: dict
-
-    @property
-    def ns(self) -> int:
-        return len(self.x)
-
-    @property
-    def nc(self) -> int:
-        return len(self.crack_s)
-
-
-@dataclasses.dataclass
 class Models:
-    """Everything the rolling needs, computed once."""
+    """Everything the rolling needs, computed once (or read from the compliance cache).
+
+    cache: the cache folder used (None when disabled); mesh_seconds: meshing the rail and the wheel.
+    """
 
     cfg: CrackConfig
-    tied: RailCompliance
-    cracked: RailCompliance | None
+    tied: fe.RailCompliance
+    cracked: fe.RailCompliance | None
     wheel: RimKernel
     mesh_seconds: float
+    cache: Path | None = None
+
+    def summary(self) -> list[str]:
+        """One line per compliance: size, how it was obtained (factorisation or cache) and seconds."""
+        lines = []
+        parts = [("tied rail", self.tied), ("cracked rail", self.cracked), ("FE wheel", self.wheel)]
+        for name, part in parts:
+            if part is None:
+                continue
+            size = f"{part.C.shape[0]} columns" if hasattr(part, "C") else f"kernel of ±{part.max_offset} nodes"
+            how = fe.FACTORISATION_NAMES[part.factorisation] if hasattr(part, "factorisation") else "SuperLU, 4 solves"
+            if "cache" in part.seconds:
+                lines.append(f"{name}: {size}, {part.n_dofs} dofs, read from the cache in "
+                             f"{part.seconds['cache']:.2f} s (computed by {how})")
+            else:
+                lines.append(f"{name}: {size}, {part.n_dofs} dofs, {how}, {sum(part.seconds.values()):.1f} s")
+        lines.append(f"compliance cache: {self.cache if self.cache is not None else 'disabled'}")
+        return lines
 
 
-def rail_compliance(cfg: CrackConfig, rail: geometry.RailMesh) -> RailCompliance:
-    """Assemble (base clamped), factorise and compute the compliance of one rail mesh."""
-    t0 = time.perf_counter()
-    base = np.flatnonzero(np.isclose(rail.mesh.p[1], -rail.depth))
-    model = fe.assemble(rail.mesh, cfg.E, cfg.nu, base)
-    t1 = time.perf_counter()
-    fac = fe.factorise(model)
-    surf = fe.surface_nodes(model, rail)
-    if rail.cracked:
-        pairs = fe.crack_pairs(model, rail)
-        B = sp.hstack([surf.B, pairs.B]).tocsc()
-        s, r = pairs.s, pairs.r
-    else:
-        B, s, r = surf.B, np.zeros(0), np.zeros(0)
-    t2 = time.perf_counter()
-    C = fe.compliance(fac, B)
-    t3 = time.perf_counter()
-    return RailCompliance(surf.x, C, s, r, model.n_dofs,
-                          {"assembly": t1 - t0, "factorisation": fac.seconds, "compliance": t3 - t2})
+def wheel_offsets(cfg: CrackConfig) -> int:
+    """Largest node offset the rolling asks of the wheel kernel: the candidate window and one step."""
+    window = math.ceil(cfg.contact_halfwidth / cfg.node_spacing)
+    return 2 * window + round(cfg.step / cfg.node_spacing) + 2
 
 
-def build_models(cfg: CrackConfig, with_crack: bool = True) -> Models:
+def build_models(cfg: CrackConfig, with_crack: bool = True, factorisation: str = "auto",
+                 cache_dir: str | Path | None = "auto") -> Models:
     """Mesh (once, shared by the tied and cracked rail), assemble, factorise, compliance; FE wheel kernel.
 
     ``with_crack=False`` builds the tied (uncracked) rail only; ``Models.cracked`` is then None.
+    ``factorisation``: 'auto', 'cholmod' or 'superlu' (see :func:`fe.compliance`). ``cache_dir``: 'auto'
+    (the default location, :mod:`.cache`), None (no cache) or a folder. A compliance is read from the
+    cache when its key matches: the mesh (every array of the rail or wheel mesh), E, ν, the wheel
+    kernel's size, the scikit-fem version and the source of the FE modules (fe.py, wheel.py).
     """
+    fe.resolve_factorisation(factorisation)
+    store = cache.resolve(cache_dir)
+    code = cache.code_version(fe, wheel)
     t0 = time.perf_counter()
     tied_mesh, cracked_mesh = geometry.mesh_rail(cfg)
+    max_offset = wheel_offsets(cfg)
+    wheel_mesh = wheel.wheel_mesh(cfg, max_offset)
     t_mesh = time.perf_counter() - t0
+
+    def rail(mesh):
+        return _cached(store, "rail", (code, *_key_parts(mesh), cfg.E, cfg.nu), fe.RailCompliance.from_arrays,
+                       lambda: fe.rail_compliance(mesh, cfg.E, cfg.nu, factorisation))
+
     with fe.single_threaded_blas():
-        tied = rail_compliance(cfg, tied_mesh)
-        cracked = rail_compliance(cfg, cracked_mesh) if with_crack else None
-        window = int(math.ceil(cfg.contact_halfwidth / cfg.node_spacing))
-        step_nodes = int(round(cfg.step / cfg.node_spacing))
-        wheel = rim_kernel(cfg, 2 * window + step_nodes + 2)
+        tied = rail(tied_mesh)
+        cracked = rail(cracked_mesh) if with_crack else None
+        rim = _cached(store, "wheel", (code, *_key_parts(wheel_mesh), cfg.E, cfg.nu, max_offset),
+                      wheel.RimKernel.from_arrays, lambda: wheel.rim_kernel(wheel_mesh, cfg.E, cfg.nu, max_offset))
     if cracked is not None and not np.allclose(tied.x, cracked.x):
         raise RuntimeError("tied and cracked contact paths differ")
-    return Models(cfg, tied, cracked, wheel, t_mesh)
+    return Models(cfg, tied, cracked, rim, t_mesh, store.root if store is not None else None)
+
+
+def _key_parts(obj) -> list:
+    """Every array, number and flag of a (nested) mesh dataclass, in field order, for the cache key."""
+    import skfem
+
+    parts: list = [type(obj).__name__, f"scikit-fem {skfem.__version__}"]
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if dataclasses.is_dataclass(value):
+            parts += _key_parts(value)
+        else:
+            parts += [f.name, np.asarray(value) if isinstance(value, (np.ndarray, list, tuple)) else value]
+    return parts
+
+
+def _cached(store: cache.ComplianceCache | None, kind: str, parts, from_arrays, compute):
+    """compute() unless the cache holds the entry for ``parts``; a computed entry is stored."""
+    if store is None:
+        return compute()
+    entry_key = cache.key(*parts)
+    t0 = time.perf_counter()
+    arrays = store.load(kind, entry_key)
+    if arrays is not None:
+        return from_arrays(arrays, {"cache": time.perf_counter() - t0})
+    result = compute()
+    store.store(kind, entry_key, result.to_arrays())
+    return result
 
 
 @dataclasses.dataclass
@@ -166,56 +194,72 @@ def _roll(models: Models, variant: str | None, progress: Callable[[int], None] |
     iters = np.zeros(n_pos, dtype=np.int64)
 
     f_prev = np.zeros(2 * ns + 2 * nc)  # global forces [p, q, lam, tau]
-    prev_idx = np.zeros(0, dtype=np.int64)
+    j0 = j1 = 0  # previous candidate window [j0, j1)
     contact_g = np.zeros(ns, dtype=bool)
     stick_g = np.zeros(ns, dtype=bool)
+    sign_g = np.zeros(ns)
     closed_g = np.zeros(nc, dtype=bool)
     cstick_g = np.zeros(nc, dtype=bool)
-    crack_g = np.arange(2 * ns, 2 * ns + 2 * nc)
-    wheel_cache: dict = {}
-    first = True
+    csign_g = np.zeros(nc)
+    crack_g = slice(2 * ns, 2 * ns + 2 * nc)
+    C = rail.C
+    wheel_blocks: dict = {}
+    shift = round(cfg.step / cfg.node_spacing)
     for n, c in enumerate(xs):
         t0 = time.perf_counter()
         i0 = int(np.searchsorted(xn, c - cfg.contact_halfwidth - 1e-12))
         i1 = int(np.searchsorted(xn, c + cfg.contact_halfwidth + 1e-12))
-        idx = np.arange(i0, i1)
-        if i0 == 0 or i1 == ns:
+        if i0 - shift < 0 or i1 == ns:
             raise ValueError("wheel window leaves the meshed contact path")
-        g_idx = np.concatenate([idx, ns + idx, crack_g])
-        key = (len(idx), i0 % 2)
-        if key not in wheel_cache:
-            wheel_cache[key] = models.wheel.block(idx, idx)
-        A = rail.C[np.ix_(g_idx, g_idx)]
-        m = len(idx)
-        A[:2 * m, :2 * m] += wheel_cache[key]
-        # previous tangential displacements at the new candidates (rail + wheel parts)
-        prev_all = np.concatenate([prev_idx, ns + prev_idx, crack_g])
-        r_prev = rail.C[np.ix_(g_idx, prev_all)] @ f_prev[prev_all]
-        if len(prev_idx):
-            r_prev[:2 * m] += models.wheel.block(idx, prev_idx) @ np.concatenate([f_prev[prev_idx], f_prev[ns + prev_idx]])
+        idx = np.arange(i0, i1)
+        m = i1 - i0
+        # compliance over the candidates [p, q] and all crack pairs [lam, tau]: rail blocks by slices, plus the
+        # wheel's kernel (which depends only on the window's length and parity)
+        rows = (slice(i0, i1), slice(ns + i0, ns + i1), crack_g)
+        local = (slice(0, m), slice(m, 2 * m), slice(2 * m, 2 * m + 2 * nc))
+        A = np.empty((2 * m + 2 * nc, 2 * m + 2 * nc))
+        for la, ra in zip(local, rows):
+            for lb, rb in zip(local, rows):
+                A[la, lb] = C[ra, rb]
+        key = (m, i0 % 2)
+        if key not in wheel_blocks:
+            wheel_blocks[key] = models.wheel.block(idx, idx)
+        A[:2 * m, :2 * m] += wheel_blocks[key]
+        # tangential displacements (rail + wheel) at the new candidates and crack pairs due to the previous forces
+        prev = (slice(j0, j1), slice(ns + j0, ns + j1), crack_g)
+        v_prev = sum(C[rows[1], pc] @ f_prev[pc] for pc in prev)
+        w_prev = sum(C[2 * ns + nc:, pc] @ f_prev[pc] for pc in prev)
+        if j1 > j0:
+            key = (m, i0 % 2, j1 - j0, j0 - i0)
+            if key not in wheel_blocks:
+                wheel_blocks[key] = models.wheel.block(idx, np.arange(j0, j1))[m:]
+            v_prev = v_prev + wheel_blocks[key] @ np.concatenate([f_prev[j0:j1], f_prev[ns + j0:ns + j1]])
         d = xn[idx] - c
         gap_s = R - np.sqrt(R * R - d * d)
-        prob = contact.Problem(A, gap_s, g_crack, r_prev[m:2 * m], r_prev[2 * m + nc:], cfg.load, cfg.mu, mu_faces)
-        if first:
+        prob = contact.Problem(A, gap_s, g_crack, v_prev, w_prev, cfg.load, cfg.mu, mu_faces)
+        if n == 0:  # start from sticking Hertz contact
             a_h = math.sqrt(8 * cfg.load * R * (1 - cfg.nu ** 2) / (math.pi * cfg.E))
-            contact_g[idx] = np.abs(d) < 0.8 * a_h
-            stick_g[idx] = contact_g[idx]
-            first = False
+            start = (np.abs(d) < 0.8 * a_h, np.abs(d) < 0.8 * a_h, np.zeros(m))
+        else:  # the previous position's sets and slip directions, moved with the wheel
+            k0, k1 = i0 - shift, i1 - shift
+            start = (contact_g[k0:k1], stick_g[k0:k1], sign_g[k0:k1])
         try:
-            sol = contact.solve(prob, contact_g[idx], stick_g[idx], closed_g.copy(), cstick_g.copy(), cfg.max_iterations)
+            sol = contact.solve(prob, start[0], start[1], closed_g, cstick_g, cfg.max_iterations, start[2], csign_g)
         except contact.ContactError as exc:
             raise contact.ContactError(f"{variant or 'tied'} model at x = {c * 1e3:.4f} mm: {exc}") from exc
-        f_new = np.zeros_like(f_prev)
-        f_new[idx], f_new[ns + idx] = sol.p, sol.q
-        f_new[crack_g] = np.concatenate([sol.lam, sol.tau])
-        f_prev, prev_idx = f_new, idx
+        f_prev = np.zeros_like(f_prev)
+        f_prev[i0:i1], f_prev[ns + i0:ns + i1] = sol.p, sol.q
+        f_prev[crack_g] = np.concatenate([sol.lam, sol.tau])
+        j0, j1 = i0, i1
         contact_g[:] = False
         stick_g[:] = False
-        contact_g[idx] = sol.stick | sol.slip
-        stick_g[idx] = sol.stick
-        closed_g, cstick_g = sol.crack_closed, sol.crack_stick
-        out["p"][n, idx], out["q"][n, idx], out["dv"][n, idx] = sol.p, sol.q, sol.dv
-        status[n, idx] = np.where(sol.stick, 1, np.where(sol.slip, 2, 0))
+        sign_g[:] = 0.0
+        contact_g[i0:i1] = sol.stick | sol.slip
+        stick_g[i0:i1] = sol.stick
+        sign_g[i0:i1] = sol.slip_sign
+        closed_g, cstick_g, csign_g = sol.crack_closed, sol.crack_stick, sol.crack_slip_sign
+        out["p"][n, i0:i1], out["q"][n, i0:i1], out["dv"][n, i0:i1] = sol.p, sol.q, sol.dv
+        status[n, i0:i1] = np.where(sol.stick, 1, np.where(sol.slip, 2, 0))
         scal["delta"][n], scal["drho"][n] = sol.delta, sol.drho
         iters[n] = sol.iterations
         if variant:

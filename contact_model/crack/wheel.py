@@ -23,11 +23,21 @@ from .config import CrackConfig
 @dataclasses.dataclass(frozen=True)
 class RimKernel:
     """G[parity, a, b, offset + max_offset]: displacement a (0 normal, 1 tangential) at node j + offset
-    due to unit force b at node j of the given parity (m²/N per unit thickness)."""
+    due to unit force b at node j of the given parity (m²/N per unit thickness). n_dofs: FE wheel size;
+    seconds: the stages of this run ('assembly', 'factorisation', 'compliance', or 'cache')."""
 
     G: np.ndarray
     max_offset: int
+    n_dofs: int
     seconds: dict
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """The fields as named arrays (for the compliance cache); inverse of :meth:`from_arrays`."""
+        return {"G": self.G, "max_offset": np.array(self.max_offset), "n_dofs": np.array(self.n_dofs)}
+
+    @classmethod
+    def from_arrays(cls, a: dict[str, np.ndarray], seconds: dict) -> RimKernel:
+        return cls(a["G"], int(a["max_offset"]), int(a["n_dofs"]), seconds)
 
     def block(self, dst: np.ndarray, src: np.ndarray) -> np.ndarray:
         """Wheel compliance between path nodes ``dst`` (rows) and ``src`` (columns), global node indices
@@ -49,15 +59,17 @@ class RimKernel:
         return W
 
 
-def rim_kernel(cfg: CrackConfig, max_offset: int) -> RimKernel:
-    """Mesh, assemble and factorise the wheel; solve for unit forces at the bottom vertex and the next
-    midside node (4 right-hand sides); return the kernel for offsets |d| ≤ ``max_offset`` nodes."""
+def wheel_mesh(cfg: CrackConfig, max_offset: int) -> geometry.WheelMesh:
+    """The FE wheel mesh whose uniform bottom arc covers offsets up to ``max_offset`` nodes (20 elements spare)."""
+    return geometry.mesh_wheel(cfg, 2.0 * max_offset * cfg.node_spacing + 20 * cfg.surface_size)
+
+
+def rim_kernel(wm: geometry.WheelMesh, E: float, nu: float, max_offset: int) -> RimKernel:
+    """Assemble and factorise the wheel; solve for unit forces at the bottom vertex and the next midside
+    node (4 right-hand sides); return the kernel for offsets |d| ≤ ``max_offset`` nodes (E in Pa)."""
     t0 = time.perf_counter()
-    half_arc = 2.0 * max_offset * cfg.node_spacing + 20 * cfg.surface_size
-    wm = geometry.mesh_wheel(cfg, half_arc)
+    model = fe.assemble(wm.mesh, E, nu, wm.hub)
     t1 = time.perf_counter()
-    model = fe.assemble(wm.mesh, cfg.E, cfg.nu, wm.hub)
-    t2 = time.perf_counter()
     fac = fe.factorise(model)
     verts = wm.bottom
     v_dofs = model.vertex_dofs(verts)
@@ -68,6 +80,8 @@ def rim_kernel(cfg: CrackConfig, max_offset: int) -> RimKernel:
     centre = n // 2
     if centre % 2:
         raise RuntimeError("wheel bottom point is not a vertex")
+    if centre < max_offset + 1:
+        raise ValueError("the wheel mesh's uniform arc is shorter than max_offset; mesh it with wheel_mesh()")
     # generalised operator: normal = +e_z, tangential = -e_x
     rows = np.concatenate([dofs[:, 1], dofs[:, 0]])
     cols = np.arange(2 * n)
@@ -83,6 +97,6 @@ def rim_kernel(cfg: CrackConfig, max_offset: int) -> RimKernel:
             col = U[:, 2 * par + b]
             G[par, 0, b] = col[j + d]
             G[par, 1, b] = col[n + j + d]
-    t3 = time.perf_counter()
-    return RimKernel(G, max_offset, {"mesh": t1 - t0, "assembly": t2 - t1, "factorisation": fac.seconds,
-                                     "compliance": t3 - t2 - fac.seconds, "dofs": model.n_dofs})
+    t2 = time.perf_counter()
+    return RimKernel(G, max_offset, model.n_dofs,
+                     {"assembly": t1 - t0, "factorisation": fac.seconds, "compliance": t2 - t1 - fac.seconds})
