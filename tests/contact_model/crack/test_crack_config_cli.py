@@ -89,3 +89,25 @@ def test_cli_user_mistakes(tmp_path):
         run_cli(["--out", str(f)])
     with pytest.raises(FileNotFoundError):
         run_cli(["--config", str(tmp_path / "missing.toml")])
+
+
+def test_cli_reports_the_factorisation_and_reuses_the_cache(tmp_path, capsys):
+    cfg = tmp_path / "tiny.toml"
+    cfg.write_text("[rolling]\nsurface_size_mm = 1.0\nx_start_mm = -5.0\nx_end_mm = 0.0\ncontact_halfwidth_mm = 9.0\n"
+                   "[crack]\nface_size_mm = 0.5\ntip_size_mm = 0.02\n")
+    store = tmp_path / "cache"
+    common = ["--variant", "gap", "--config", str(cfg), "--out", str(tmp_path / "out"), "--step", "1.0"]
+    assert run_cli([*common, "--factorisation", "superlu", "--cache-dir", str(store)]) == 0
+    first = capsys.readouterr().out
+    assert "cracked rail: " in first and "SuperLU sparse LU" in first and f"compliance cache: {store}" in first
+    assert "read from the cache" not in first
+    assert run_cli([*common, "--cache-dir", str(store)]) == 0
+    second = capsys.readouterr().out
+    assert second.count("read from the cache") == 3 and "(computed by SuperLU" in second
+    results = [[line for line in out.splitlines() if line.startswith("gap: max dz")] for out in (first, second)]
+    assert len(results[0]) == 1 and results[0] == results[1]
+    assert run_cli([*common, "--no-cache"]) == 0
+    third = capsys.readouterr().out
+    assert "compliance cache: disabled" in third and "read from the cache" not in third
+    with pytest.raises(ValueError, match="--cache-dir .* is not a directory"):
+        run_cli([*common, "--cache-dir", str(cfg)])
