@@ -209,7 +209,7 @@ def _roll(models: Models, variant: str | None, progress: Callable[[int], None] |
         t0 = time.perf_counter()
         i0 = int(np.searchsorted(xn, c - cfg.contact_halfwidth - 1e-12))
         i1 = int(np.searchsorted(xn, c + cfg.contact_halfwidth + 1e-12))
-        if i0 - shift < 0 or i1 == ns:
+        if i0 == 0 or i1 == ns:
             raise ValueError("wheel window leaves the meshed contact path")
         idx = np.arange(i0, i1)
         m = i1 - i0
@@ -241,8 +241,7 @@ def _roll(models: Models, variant: str | None, progress: Callable[[int], None] |
             a_h = math.sqrt(8 * cfg.load * R * (1 - cfg.nu ** 2) / (math.pi * cfg.E))
             start = (np.abs(d) < 0.8 * a_h, np.abs(d) < 0.8 * a_h, np.zeros(m))
         else:  # the previous position's sets and slip directions, moved with the wheel
-            k0, k1 = i0 - shift, i1 - shift
-            start = (contact_g[k0:k1], stick_g[k0:k1], sign_g[k0:k1])
+            start = tuple(_moved(a, i0, i1, shift) for a in (contact_g, stick_g, sign_g))
         try:
             sol = contact.solve(prob, start[0], start[1], closed_g, cstick_g, cfg.max_iterations, start[2], csign_g)
         except contact.ContactError as exc:
@@ -276,6 +275,12 @@ def _roll(models: Models, variant: str | None, progress: Callable[[int], None] |
     return History(variant or "tied", xs, xn, scal["delta"], scal["drho"], out["p"], out["q"], status, out["dv"],
                    rail.crack_s, rail.crack_r, crack["lam"], crack["tau"], crack["opening"], crack["sliding"], closed_h,
                    scal["KI"], scal["KII"], iters, scal["solve_seconds"])
+
+
+def _moved(a: np.ndarray, i0: int, i1: int, shift: int) -> np.ndarray:
+    """a[i0 − shift : i1 − shift], i.e. the values of window [i0, i1) moved ``shift`` nodes back, zero-padded."""
+    lo = max(i0 - shift, 0)
+    return np.concatenate([np.zeros(lo - (i0 - shift), dtype=a.dtype), a[lo:i1 - shift]])
 
 
 @dataclasses.dataclass
