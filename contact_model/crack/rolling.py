@@ -41,13 +41,11 @@ class Models:
 
     def summary(self) -> list[str]:
         """One line per compliance: size, how it was obtained (factorisation or cache) and seconds."""
+        parts = [(name, rc, f"{rc.C.shape[0]} columns", fe.FACTORISATION_NAMES[rc.factorisation])
+                 for name, rc in (("tied rail", self.tied), ("cracked rail", self.cracked)) if rc is not None]
+        parts.append(("FE wheel", self.wheel, f"kernel of ±{self.wheel.max_offset} nodes", "SuperLU, 4 solves"))
         lines = []
-        parts = [("tied rail", self.tied), ("cracked rail", self.cracked), ("FE wheel", self.wheel)]
-        for name, part in parts:
-            if part is None:
-                continue
-            size = f"{part.C.shape[0]} columns" if hasattr(part, "C") else f"kernel of ±{part.max_offset} nodes"
-            how = fe.FACTORISATION_NAMES[part.factorisation] if hasattr(part, "factorisation") else "SuperLU, 4 solves"
+        for name, part, size, how in parts:
             if "cache" in part.seconds:
                 lines.append(f"{name}: {size}, {part.n_dofs} dofs, read from the cache in "
                              f"{part.seconds['cache']:.2f} s (computed by {how})")
