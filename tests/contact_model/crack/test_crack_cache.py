@@ -18,6 +18,7 @@ ARRAYS = {"C": np.arange(12.0).reshape(3, 4), "x": np.linspace(0, 1, 5), "name":
 
 def test_default_location_and_switches(monkeypatch, tmp_path):
     monkeypatch.delenv("RAILCOSIM_CACHE_DIR", raising=False)
+    monkeypatch.delenv("RAILCOSIM_NO_CACHE", raising=False)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     assert cache.default_root() == tmp_path / "xdg" / "railcosim" / "crack"
     monkeypatch.setenv("RAILCOSIM_CACHE_DIR", str(tmp_path / "mine"))
@@ -117,6 +118,7 @@ def test_reproduce_part1_reuses_the_cache(tmp_path, monkeypatch):
     from railway.reproduce import StudyConfig, run_part1
 
     monkeypatch.setenv("RAILCOSIM_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.delenv("RAILCOSIM_NO_CACHE", raising=False)
     tiny = {"surface_size": 1e-3, "step": 1e-3, "x_start": -5e-3, "x_end": 0.0, "contact_halfwidth": 9e-3,
             "face_size": 0.5e-3, "tip_size": 0.02e-3}
     first = run_part1(StudyConfig(part1=tiny), tmp_path / "a", progress=False)
