@@ -114,17 +114,20 @@ def _solve_sets(prob: Problem, contact, stick, sgn, closed, cstick, csgn):
     wq = np.where(slip, sgn * prob.mu, 0.0)[iP]
     wt = np.where(cslip, csgn * prob.mu_faces, 0.0)[iL]
     rows = np.concatenate([iP, ns + iQ, 2 * ns + iL, 2 * ns + nc + iT])
-    cols_p = A[np.ix_(rows, iP)] + A[np.ix_(rows, ns + iP)] * wq
-    cols_q = A[np.ix_(rows, ns + iQ)]
-    cols_l = A[np.ix_(rows, 2 * ns + iL)] + A[np.ix_(rows, 2 * ns + nc + iL)] * wt
-    cols_t = A[np.ix_(rows, 2 * ns + nc + iT)]
     m = len(rows)
     nP, nQ = len(iP), len(iQ)
     # with no sticking node the wheel's rigid shift is free and sum q = 0 cannot be imposed (gross slip,
     # or mu = 0 where q = 0 anyway): drop that unknown and row
     k = 2 if nQ else 1
     M = np.zeros((m + k, m + k))
-    M[:m, :m] = np.hstack([cols_p, cols_q, cols_l, cols_t])
+    j = 0
+    for cols, folded, w in ((iP, ns + iP, wq), (ns + iQ, None, None), (2 * ns + iL, 2 * ns + nc + iL, wt),
+                            (2 * ns + nc + iT, None, None)):
+        block = A[np.ix_(rows, cols)]
+        if folded is not None and w.any():  # slip forces folded into their normal force's column
+            block += A[np.ix_(rows, folded)] * w
+        M[:m, j:j + len(cols)] = block
+        j += len(cols)
     M[:nP, m] = -1.0  # -delta in the gap rows
     M[m, :nP] = 1.0  # sum p = P
     rhs = np.concatenate([-prob.gap_surface[iP], prob.v_prev[iQ], -prob.gap_crack[iL], prob.w_prev[iT], [prob.load, 0.0][:k]])

@@ -45,8 +45,19 @@ def write_history(path: Path, result: Result, cfg: CrackConfig) -> Path:
         arrays[f"{name}/traction"] = nodal_pressure(h.q.T, cfg.surface_size).T
     for v in result.dz:
         arrays[f"{v}/dz"] = result.dz[v]
-    np.savez_compressed(path, **arrays)
+    _savez_deflated(path, arrays)
     return path
+
+
+def _savez_deflated(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """The file np.savez_compressed writes (np.load reads it), at zlib level 1: half the time for these
+    mostly-zero float arrays, the same size within 1 %."""
+    import zipfile
+
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
+        for name, a in arrays.items():
+            with zf.open(f"{name}.npy", "w", force_zip64=True) as fh:
+                np.lib.format.write_array(fh, np.asanyarray(a), allow_pickle=False)
 
 
 def plot(out: Path, result: Result, cfg: CrackConfig) -> list[Path]:
