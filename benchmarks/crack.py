@@ -13,8 +13,10 @@ falls on all of them alike:
   floor   the `before` code with both rail compliances perturbed by relative noise of one machine epsilon
           (symmetric, seeded): how far round-off alone moves the results, the yardstick for "unchanged"
 
-Prints one table (seconds per stage, iterations per position, the factorisation used), the largest
-difference of Δz, K_I, K_II from the `before` run relative to each one's peak, and the load average.
+Prints one table (seconds per stage, iterations per position, the factorisation used, the wall time and
+the CPU time of each run: on a machine loaded by other jobs the CPU time is the better estimate of a quiet
+machine's wall time, since every stage runs on one thread), the largest difference of Δz, K_I, K_II from
+the `before` run relative to each one's peak, and the load average.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -117,6 +120,7 @@ def main() -> None:
         env.pop("RAILCOSIM_NO_CACHE", None)
         times: dict[str, list[dict]] = {s: [] for s in SETUPS}
         walls: dict[str, list[float]] = {s: [] for s in SETUPS}
+        cpus: dict[str, list[float]] = {s: [] for s in SETUPS}
         loads = [os.getloadavg()[0]]
         for r in range(args.repeats):
             cache = tmp / f"cache{r}"
@@ -126,10 +130,12 @@ def main() -> None:
                 if setup == "superlu":
                     spec["cache_dir"] = None
                 path = str(old) if setup in ("before", "floor") else str(ROOT)
-                t0 = time.perf_counter()
+                t0, r0 = time.perf_counter(), resource.getrusage(resource.RUSAGE_CHILDREN)
                 proc = subprocess.run([sys.executable, __file__, "--run-one", json.dumps(spec)], cwd=tmp, check=False,
                                       env={**env, "PYTHONPATH": path}, capture_output=True, text=True)
                 walls[setup].append(time.perf_counter() - t0)
+                r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+                cpus[setup].append(r1.ru_utime + r1.ru_stime - r0.ru_utime - r0.ru_stime)
                 if proc.returncode:
                     raise SystemExit(f"{setup} run failed:\n{proc.stderr[-3000:]}")
                 times[setup].append(json.loads(proc.stdout.strip().splitlines()[-1]))
@@ -148,6 +154,7 @@ def main() -> None:
         fmt = "{:22.2f}" if k.startswith("iterations") else "{:22.1f}"
         print(f"{k:<22}" + "".join(fmt.format(statistics.median(t[k] for t in times[s])) for s in SETUPS))
     print(f"{'wall (subprocess)':<22}" + "".join(f"{statistics.median(walls[s]):22.1f}" for s in SETUPS))
+    print(f"{'CPU (user + system)':<22}" + "".join(f"{statistics.median(cpus[s]):22.1f}" for s in SETUPS))
     print(f"{'factorisation':<22}" + "".join(f"{times[s][0]['factorisation']:>22}" for s in SETUPS))
     for s in SETUPS[1:]:
         print(f"max |difference| from before, relative to the peak, {head[s]}: "
