@@ -7,9 +7,12 @@ importer; this class supplies the semantics):
   ``add_output`` (value references follow declaration order; importers resolve names from
   modelDescription.xml, which fmus/model_description.py writes from these declarations: units,
   nominal values and each output's dependencies on the inputs, at communication points and in
-  initialization mode).
+  initialization mode). A parameter is declared by its fmus.parameters.ParameterSpec, kept in
+  ``self.parameter_specs`` (unit, bounds, choices).
 * ``build_model()`` makes the FMI-free model from ``self.params`` (called lazily once the
-  parameters are final, at the first output request in initialization mode or at exit).
+  parameters are final, at the first output request in initialization mode or at exit), after
+  every parameter value has passed its spec: a bad value set by any importer fails initialization
+  with a logged error naming the parameter.
 * ``initial_outputs(u)`` gives outputs in initialization mode from the parameters and the current
   inputs (recomputed at every get, so a master that follows the InitialUnknowns dependencies reaches
   the static equilibrium in one pass, and one that iterates converges to it).
@@ -45,8 +48,10 @@ from dataclasses import dataclass
 from typing import Any, Callable, Iterable
 
 import numpy as np
-from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real, String
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
+
+from fmus.parameters import ParameterSpec, choice, parameter_problems
 
 # pythonfmu 0.7.0's findClass (PySlaveInstance.cpp) calls Py_DECREF on the dict returned by
 # PyModule_GetDict, a *borrowed* reference, once per fmi2Instantiate. Each instantiation thus
@@ -60,6 +65,13 @@ _BALANCING_REFERENCES: list[dict] = []
 MODEL_SECONDS: dict[str, float] = {}
 
 INTERPOLATION_MODES = ("hold", "linear")
+COMMON_PARAMETER_SPECS = {  # declared by every railcosim FMU
+    "input_interpolation": choice(
+        "hold", INTERPOLATION_MODES,
+        "how inputs vary across a step: 'hold' (FMI standard: the values set before doStep(t, h) are those at t, "
+        "held) or 'linear' (railcosim's implicit coupling: they are the values at t + h, reached linearly from the "
+        "last accepted ones; second order in h)")}
+_VARIABLE_TYPES = {"Real": (Real, float), "Integer": (Integer, int), "Boolean": (Boolean, bool), "String": (String, str)}
 _UNIT_PREFIX = re.compile(r"^\[([^\]]*)\]\s*(.*)$", re.S)
 N_WHEELS = 4  # the interface contract's wheels: 1 = wheelset 1 right, 2 = wheelset 1 left, 3, 4 likewise
 
@@ -133,6 +145,7 @@ class RailcosimSlave(Fmi2Slave):
         super().__init__(**kwargs)
         balance_pythonfmu_module_dict(type(self).__module__)
         self.params: dict[str, Any] = {}
+        self.parameter_specs: dict[str, ParameterSpec] = {}
         self.ports: dict[str, PortDeclaration] = {}
         self._input_names: list[str] = []
         self._output_names: list[str] = []
@@ -147,10 +160,8 @@ class RailcosimSlave(Fmi2Slave):
         self._initializing = True
         self._inputs_changed = False
         self._failure: str | None = None
-        self.add_parameter("input_interpolation", "hold",
-                           "how inputs vary across a step: 'hold' (FMI standard: the values set before doStep(t, h) "
-                           "are those at t, held) or 'linear' (railcosim's implicit coupling: they are the values at "
-                           "t + h, reached linearly from the last accepted ones; second order in h)")
+        for name, spec in COMMON_PARAMETER_SPECS.items():
+            self.add_parameter(name, spec)
 
     @property
     def has_feedthrough(self) -> bool:
@@ -158,20 +169,21 @@ class RailcosimSlave(Fmi2Slave):
         return any(p.step_dependencies for p in self.ports.values())
 
     # ----------------------------------------------------------------- declarations
-    def add_parameter(self, name: str, default, description: str) -> None:
-        """A fixed parameter (Real for numbers, String for text) with its default value."""
-        self.params[name] = default
+    def add_parameter(self, name: str, spec: ParameterSpec) -> None:
+        """A fixed parameter of the spec's FMI type (Real, Integer, Boolean, String), starting at its default."""
+        self.params[name] = spec.default
+        self.parameter_specs[name] = spec
+        kind, convert = _VARIABLE_TYPES[spec.fmi_type]
 
         def getter():
             return self.params[name]
 
         def setter(value):
-            self.params[name] = value
+            self.params[name] = convert(value)
             self.model = None  # rebuilt from the new parameters
 
-        kind = String if isinstance(default, str) else Real
         self.register_variable(kind(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
-                                    description=description, getter=getter, setter=setter))
+                                    description=spec.description, getter=getter, setter=setter))
 
     def add_input(self, name: str, start: float, description: str, nominal: float | None = None) -> None:
         """A continuous Real input with its start value; ``description`` may begin with '[unit]'."""
@@ -254,9 +266,9 @@ class RailcosimSlave(Fmi2Slave):
 
     def _model(self):
         if self.model is None:
-            mode = self.params["input_interpolation"]
-            if mode not in INTERPOLATION_MODES:
-                raise ValueError(f"parameter input_interpolation must be one of {INTERPOLATION_MODES}, got {mode!r}")
+            problems = parameter_problems(self.params, self.parameter_specs)
+            if problems:
+                raise ValueError("parameter " + "; ".join(problems))
             with single_threaded_blas():
                 self.model = self.build_model()
         return self.model
@@ -287,6 +299,34 @@ class RailcosimSlave(Fmi2Slave):
             elif var.setter is not None:
                 var.setter(values[k])
         return out
+
+    def _guarded(self, method: str, vrs, *values):
+        """pythonfmu's typed get/set, with a wrong-type reference logged instead of raised into pythonfmu
+        (which corrupts the heap): a get returns the type's zero for it, a set ignores it."""
+        try:
+            return getattr(super(), method)(vrs, *values)
+        except Exception as exc:
+            self.log(f"{method}({list(vrs)}): {type(exc).__name__}: {exc}", Fmi2Status.error)
+            zero = {"get_integer": 0, "get_boolean": False, "get_string": ""}.get(method)
+            return [zero] * len(vrs) if method.startswith("get") else None
+
+    def get_integer(self, vrs):
+        return self._guarded("get_integer", vrs)
+
+    def get_boolean(self, vrs):
+        return self._guarded("get_boolean", vrs)
+
+    def get_string(self, vrs):
+        return self._guarded("get_string", vrs)
+
+    def set_integer(self, vrs, values):
+        self._guarded("set_integer", vrs, values)
+
+    def set_boolean(self, vrs, values):
+        self._guarded("set_boolean", vrs, values)
+
+    def set_string(self, vrs, values):
+        self._guarded("set_string", vrs, values)
 
     def set_real(self, vrs, values):
         where = self._gather(vrs)

@@ -50,16 +50,23 @@ def resolve_fmu_paths(scenario: Scenario) -> dict[str, Path]:
 
 
 def check_builtin_parameters(scenario: Scenario) -> None:
-    """Build each built-in FMU's FMI-free model from the scenario's parameters, so that a bad value
-    (a missing profile file, a negative mass) is reported before the run with file and key."""
+    """Check each built-in FMU's scenario parameters against its ParameterSpecs (type, finiteness, bounds,
+    choices), then build its FMI-free model from the values that passed, so that a bad value or a bad
+    combination (a missing profile file, a mesh longer than the track) is reported before the run with
+    file and key. Unknown names are left to the wiring check. Raises ScenarioError with every problem."""
     from fmus.build import adapter_module
     from fmus.fmu_runtime import single_threaded_blas
+    from fmus.parameters import parameter_problems
 
     problems = []
     for name, entry in scenario.fmus.items():
         if entry.builtin is None:
             continue
         module = adapter_module(entry.builtin)
+        bad = parameter_problems(entry.parameters, module.parameter_specs())
+        problems += [f"{scenario.where(f'fmus.{name}.parameters')}: fmus.{name}.parameters.{text}" for text in bad]
+        if bad:
+            continue
         try:
             with single_threaded_blas():
                 module.make_model(module.default_parameters() | entry.parameters)
@@ -67,6 +74,24 @@ def check_builtin_parameters(scenario: Scenario) -> None:
             problems.append(f"{scenario.where(f'fmus.{name}.parameters')}: fmus.{name}.parameters: {exc}")
     if problems:
         raise ScenarioError(problems)
+
+
+def check_against_fmus(scenario: Scenario, model_descriptions: dict) -> Wiring:
+    """Wiring and parameter names against the FMUs' model descriptions, and the built-in FMUs' parameter
+    values (check_builtin_parameters), in one list: raises ScenarioError with every problem."""
+    problems = []
+    wiring = None
+    try:
+        wiring = resolve_wiring(scenario, model_descriptions)
+    except ScenarioError as exc:
+        problems += exc.problems
+    try:
+        check_builtin_parameters(scenario)
+    except ScenarioError as exc:
+        problems += exc.problems
+    if problems:
+        raise ScenarioError(problems)
+    return wiring
 
 
 def _port(var) -> PortInfo:
@@ -107,7 +132,8 @@ def default_log_path(scenario: Scenario) -> Path:
     return target / f"{scenario.name}_{stamp}.mcap"
 
 
-def _run_info(scenario: Scenario, slaves: dict[str, FmuSlave], wiring: Wiring, t0_ns: int) -> RunInfo:
+def _run_info(scenario: Scenario, slaves: dict[str, FmuSlave], wiring: Wiring, scheme: CouplingScheme,
+              t0_ns: int) -> RunInfo:
     instances = {}
     for name, s in slaves.items():
         md = s.model_description
@@ -120,7 +146,8 @@ def _run_info(scenario: Scenario, slaves: dict[str, FmuSlave], wiring: Wiring, t
     return RunInfo(scenario_name=scenario.name, scenario_file=str(scenario.file or ""), scenario_text=scenario.text,
                    t0_ns=t0_ns, start_ns=scenario.start_ns, stop_ns=scenario.stop_ns, step_ns=scenario.step_ns,
                    algorithm=scenario.coupling.algorithm, acceleration=scenario.coupling.acceleration,
-                   instances=instances, versions=_versions(), connections=list(wiring.connections))
+                   instances=instances, versions=_versions(), connections=list(wiring.connections),
+                   input_timing=scheme.input_timing(), log_every=scenario.log.every)
 
 
 def _initialize(slaves: dict[str, FmuSlave], wiring: Wiring, Y: np.ndarray) -> None:
@@ -158,9 +185,10 @@ def prepare(scenario: Scenario, slaves: dict[str, FmuSlave], checked: dict[str, 
     paths = checked if checked is not None else resolve_fmu_paths(scenario)
     for name, entry in scenario.fmus.items():
         slaves[name] = FmuSlave(name, paths[name], entry.parameters)
-    wiring = resolve_wiring(scenario, {n: s.model_description for n, s in slaves.items()})
     if checked is None:
-        check_builtin_parameters(scenario)
+        wiring = check_against_fmus(scenario, {n: s.model_description for n, s in slaves.items()})
+    else:
+        wiring = resolve_wiring(scenario, {n: s.model_description for n, s in slaves.items()})
     for name in wiring.order:
         slaves[name].select_ports(wiring.inputs[name], wiring.outputs[name])
     scheme = make_scheme({n: slaves[n] for n in wiring.order}, wiring, scenario.coupling)
@@ -198,7 +226,7 @@ def _run(scenario: Scenario, observers: list[Observer], checked: dict[str, Path]
         wiring, scheme = (ready := prepare(scenario, slaves, checked)).wiring, ready.scheme
         interrupts.check()
         t0_ns = time.time_ns() // 1_000_000 * 1_000_000 if scenario.log.t0 == "wallclock" else 0
-        info = _run_info(scenario, slaves, wiring, t0_ns)
+        info = _run_info(scenario, slaves, wiring, scheme, t0_ns)
         for o in observers:
             o.on_start(info)
             started.append(o)

@@ -1,8 +1,9 @@
 """Reading railcosim MCAP logs (with the mcap package): ``railcosim inspect`` and ``railcosim plot``.
 
 A signal is named ``INSTANCE.VARIABLE`` with the FMI name (``wheel_rail.wheel[1].Fz``), looked up
-in the instance's outputs, then inputs; or ``/topic.field`` for any JSON topic. Both commands read
-unfinished logs (a killed run) up to the last complete chunk (orchestrator.log_recovery).
+in the instance's outputs, then, for an input, in what the ``wiring`` metadata says it was set to
+(a source output or a coupling value); or ``/topic.field`` for any protobuf or JSON topic. Both
+commands read unfinished logs (a killed run) up to the last complete chunk (orchestrator.log_recovery).
 """
 from __future__ import annotations
 
@@ -11,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
+from orchestrator.coupling import SAME
 from orchestrator.errors import OutputError, ScenarioError
+from orchestrator.flat_record import FlatRecord
 from orchestrator.log_recovery import iter_records, scan_log
-from orchestrator.mcap_log import sanitize
-
-_MISSING = object()
+from orchestrator.mcap_log import instance_topic, sanitize
 
 
 def inspect_log(path: Path) -> str:
@@ -41,10 +42,67 @@ def inspect_log(path: Path) -> str:
     return "\n".join(lines)
 
 
-def read_signal(path: Path, signal: str) -> tuple[np.ndarray, np.ndarray]:
-    """(simulation time s, values) of one signal of a log (finished or not)."""
-    from mcap.records import Channel, Message, Metadata
+def _decode_all(schema, messages: list[bytes]) -> tuple[list[str], np.ndarray | list[dict]]:
+    """(field names, rows) of a topic's messages: flat records as one array, other protobuf and JSON
+    messages as dicts."""
+    if schema is not None and schema.encoding == "protobuf":
+        record = FlatRecord.from_schema(schema.name, schema.data)
+        if record is not None:
+            try:
+                return [f.name for f in record.fields], record.decode_many(messages)
+            except ValueError:
+                pass
+        from google.protobuf import descriptor_pb2, descriptor_pool, json_format, message_factory  # noqa: I001
 
+        pool = descriptor_pool.DescriptorPool()
+        for f in descriptor_pb2.FileDescriptorSet.FromString(schema.data).file:
+            pool.Add(f)
+        cls = message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
+        rows = [json_format.MessageToDict(cls.FromString(m), preserving_proto_field_name=True,
+                                          always_print_fields_with_no_presence=True) for m in messages]
+        return (list(rows[0]) if rows else []), rows
+    rows = [json.loads(m) for m in messages]
+    return (list(rows[0]) if rows else []), rows
+
+
+def _locate(metadata: dict[str, dict[str, str]], instance: str, variable: str) -> list[tuple[str, str]]:
+    """(topic, field) candidates of INSTANCE.VARIABLE: its output, or the value its input was set to
+    (the source's output, or the coupling value, as the ``wiring`` metadata says)."""
+    def field_of(topic: str, fmi_name: str) -> list[tuple[str, str]]:
+        fields = metadata.get(f"fields{topic}", {})
+        return [(topic, f) for f, text in fields.items() if text.split(" [", 1)[0] == fmi_name]
+
+    found = field_of(instance_topic(instance, "outputs"), variable)
+    wired = metadata.get("wiring", {}).get(f"{instance}.{variable}")
+    if not found and wired:
+        source, timing = wired.rsplit(" ", 1)
+        if timing == SAME:
+            src_instance, _, src_output = source.partition(".")
+            found = field_of(instance_topic(src_instance, "outputs"), src_output)
+        else:
+            found = field_of("/cosim/coupling", source)
+    found = found or field_of(instance_topic(instance, "inputs"), variable)
+    if found:
+        return found
+    field = sanitize(variable)  # logs of railcosim before flat records: JSON with sanitised names
+    return [(instance_topic(instance, kind), field) for kind in ("outputs", "inputs")]
+
+
+def read_signal(path: Path, signal: str) -> tuple[np.ndarray, np.ndarray]:
+    """(simulation time s, values) of one signal of a log: ``INSTANCE.VARIABLE`` (an output, or an
+    input rebuilt from the wiring metadata) or ``/topic.field``."""
+    from mcap.records import Channel, Message, Metadata, Schema
+
+    path = Path(path)
+    metadata, schemas, channels = {}, {}, {}  # name -> dict; schema id -> Schema; channel id -> (topic, schema id)
+    for record in iter_records(path):  # first pass: what the log holds (it may be unfinished)
+        if isinstance(record, Metadata):
+            metadata[record.name] = dict(record.metadata)
+        elif isinstance(record, Schema):
+            schemas[record.id] = record
+        elif isinstance(record, Channel):
+            channels[record.id] = (record.topic, record.schema_id)
+    t0 = int(metadata.get("run", {}).get("t0_ns", 0))
     if signal.startswith("/"):
         topic, _, field = signal.rpartition(".")
         candidates = [(topic, field)]
@@ -52,36 +110,30 @@ def read_signal(path: Path, signal: str) -> tuple[np.ndarray, np.ndarray]:
         instance, _, variable = signal.partition(".")
         if not variable:
             raise ScenarioError([f"signal {signal!r}: expected INSTANCE.VARIABLE or /topic.field"])
-        field = sanitize(variable)
-        candidates = [(f"/cosim/fmu/{sanitize(instance).lower()}/{kind}", field) for kind in ("outputs", "inputs")]
-    wanted = dict(candidates)
-    t0 = 0
-    channel_topic: dict[int, str] = {}
-    series: dict[str, tuple[list, list]] = {t: ([], []) for t in wanted}
-    missing_field: set[str] = set()
-    for record in iter_records(Path(path)):
-        if isinstance(record, Metadata) and record.name == "run":
-            t0 = int(record.metadata.get("t0_ns", 0))
-        elif isinstance(record, Channel):
-            channel_topic[record.id] = record.topic
-        elif isinstance(record, Message):
-            topic = channel_topic.get(record.channel_id)
-            if topic not in wanted or topic in missing_field:
-                continue
-            try:
-                value = json.loads(record.data).get(wanted[topic], _MISSING)
-            except (ValueError, AttributeError):
-                value = _MISSING
-            if value is _MISSING:
-                missing_field.add(topic)
-                continue
-            times, values = series[topic]
-            times.append(record.log_time)
-            values.append(np.nan if value is None else value)
-    for topic, _ in candidates:
-        times, values = series[topic]
-        if times and topic not in missing_field:
-            return (np.array(times) - t0) * 1e-9, np.array(values, dtype=float)
+        candidates = _locate(metadata, instance, variable)
+    topics = {topic for topic, _ in channels.values()}
+    for topic, fld in candidates:
+        if topic not in topics:
+            continue
+        ids = {cid: sid for cid, (t, sid) in channels.items() if t == topic}
+        schema = schemas.get(next(iter(ids.values())))
+        times, messages = [], []
+        for record in iter_records(path):
+            if isinstance(record, Message) and record.channel_id in ids:
+                times.append((record.log_time - t0) * 1e-9)
+                messages.append(record.data)
+        names, rows = _decode_all(schema, messages)
+        if fld not in names:
+            continue
+        if isinstance(rows, np.ndarray):
+            return np.array(times), rows[:, names.index(fld)]
+        out_t, out_v = [], []  # a repeated field (e.g. a step's residual history): every element at its time
+        for t, r in zip(times, rows):
+            value = r.get(fld)
+            items = value if isinstance(value, list) else [value]
+            out_t += [t] * len(items)
+            out_v += [np.nan if v is None else float(v) for v in items]
+        return np.array(out_t), np.array(out_v)
     looked = ", ".join(t + "." + f for t, f in candidates)
     raise ScenarioError([f"{path}: no signal {signal!r} (looked for {looked}); `railcosim inspect` lists the topics"])
 

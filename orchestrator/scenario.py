@@ -28,7 +28,7 @@ SECTIONS = {"simulation", "coupling", "fmus", "connections", "log"}
 SIMULATION_KEYS = {"start_time", "stop_time", "step", "step_timeout"}
 FMU_KEYS = {"fmu", "parameters", "unconnected_inputs"}
 CONNECTION_KEYS = {"from", "to", "tolerance"}
-LOG_KEYS = {"enabled", "path", "t0", "iterations", "flush_every_steps", "overwrite"}
+LOG_KEYS = {"enabled", "path", "t0", "iterations", "flush_every_steps", "every", "overwrite"}
 MAX_TIME_S = 1e9  # MCAP log times are unsigned 64-bit ns after T0 (a wall-clock T0 is ~1.8e9 s)
 COUPLING_DEFAULTS: dict[str, Any] = {
     "algorithm": "implicit", "acceleration": "iqn-ils", "relaxation": 0.5, "nominal_tol": 1e-5, "abs_tol": None,
@@ -78,9 +78,10 @@ class CouplingConfig:
 class LogConfig:
     enabled: bool = True
     path: Path | None = None
-    t0: str = "wallclock"
+    t0: str = "zero"  # log_time = T0 + simulation time: "zero" shows simulation time in a viewer
     iterations: bool = True
     flush_every_steps: int = 500
+    every: int = 1  # log every N-th accepted step (and the initial and last points)
     overwrite: bool = False
 
 
@@ -457,7 +458,7 @@ def parse_scenario(data: dict, file: Path, text: str = "", origins: Origins | No
                             f"got {value!r}")
         else:
             setattr(log, key, value)
-    t0 = log_data.get("t0", "wallclock")
+    t0 = log_data.get("t0", "zero")
     if not isinstance(t0, str) or t0 not in T0_MODES:
         problems.append(f"{at('log.t0')}: log.t0 = {t0!r} is not one of {', '.join(T0_MODES)}")
     else:
@@ -467,6 +468,11 @@ def parse_scenario(data: dict, file: Path, text: str = "", origins: Origins | No
         problems.append(f"{at('log.flush_every_steps')}: log.flush_every_steps must be a whole number >= 1, got {flush!r}")
     else:
         log.flush_every_steps = flush
+    every = log_data.get("every", 1)
+    if isinstance(every, bool) or not isinstance(every, int) or every < 1:
+        problems.append(f"{at('log.every')}: log.every must be a whole number of steps >= 1, got {every!r}")
+    else:
+        log.every = every
     if "path" in log_data:
         raw_path = log_data["path"]
         if not isinstance(raw_path, str) or not raw_path or "\0" in raw_path:

@@ -284,15 +284,14 @@ class _SspWriter:
 
 def export_ssp(scenario: Scenario, out: str | Path) -> ExportSummary:
     """Write ``scenario`` as an SSP 1.0 archive at ``out`` (a .ssp file, replaced only once complete)."""
-    from orchestrator.execution import resolve_fmu_paths
-    from orchestrator.wiring import resolve_wiring
+    from orchestrator.execution import check_against_fmus, resolve_fmu_paths
 
     out = Path(out)
     if out.suffix.lower() != ".ssp":
         raise ScenarioError([f"{out}: an SSP archive's file name must end in .ssp"])
     paths = resolve_fmu_paths(scenario)
     mds = {name: _model_description(path) for name, path in paths.items()}
-    wiring = resolve_wiring(scenario, mds)  # checks every connection and parameter against the FMUs
+    wiring = check_against_fmus(scenario, mds)  # every connection, and every parameter name and value
     files = _SspWriter(scenario, paths, mds, wiring).write()
     _write_archive(out, files)
     return ExportSummary(out, len(scenario.fmus), len(wiring.connections),

@@ -3,7 +3,9 @@
 Patterns: ``instance.wheel[*].z`` pairs with ``instance.wheel[*].Fz`` index by index. Checks:
 instance and variable exist (close names suggested), source is an output, target an input, both of
 the same connectable type (Real, Integer/Enumeration, Boolean), no input fed twice, every input fed
-unless listed in ``fmus.NAME.unconnected_inputs``; parameters exist with a matching type. The master
+unless listed in ``fmus.NAME.unconnected_inputs``; parameters exist, and for FMUs from other tools
+their values have the declared type and are finite (built-in FMUs' values are checked in full against
+their ParameterSpecs by orchestrator.execution.check_builtin_parameters). The master
 only works with the index arrays made here, never with value references. Every output of those types
 is read and logged, connected or not.
 """
@@ -16,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fmus.parameters import type_problem
 from orchestrator.errors import ScenarioError
 from orchestrator.scenario import Scenario
 
@@ -70,6 +73,13 @@ def _problem_unknown(where: str, ref: str, inst: str, var: str, names) -> str:
     return f"{where}: {ref}: FMU instance '{inst}' has no variable '{var}'{hint}"
 
 
+def _finite_problem(value) -> str | None:
+    """A NaN or infinite number where an FMU from another tool expects a parameter value."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return f"expected a finite number, got {value!r}"
+    return None
+
+
 def _unconnected_input_problems(scenario: Scenario, variables: dict, fed: dict) -> list[str]:
     """Inputs no connection feeds, unless the scenario lists them in fmus.NAME.unconnected_inputs."""
     problems = []
@@ -101,17 +111,8 @@ def resolve_wiring(scenario: Scenario, model_descriptions: dict) -> Wiring:
                 close = difflib.get_close_matches(pname, params, n=3)
                 hint = f"; close: {', '.join(close)}" if close else f"; parameters: {', '.join(sorted(params))}"
                 problems.append(f"{where}: fmus.{name}.parameters.{pname}: FMU '{entry.source}' has no parameter '{pname}'{hint}")
-            elif var.type == "Real" and (isinstance(value, bool) or not isinstance(value, (int, float))
-                                         or not math.isfinite(value)):
-                problems.append(f"{where}: fmus.{name}.parameters.{pname} must be a finite number (Real), got {value!r}")
-            elif var.type in ("Integer", "Enumeration") and (isinstance(value, bool) or not isinstance(value, int)
-                                                            or not -2**31 <= value < 2**31):
-                problems.append(f"{where}: fmus.{name}.parameters.{pname} must be a whole number (32-bit {var.type}), "
-                                f"got {value!r}")
-            elif var.type == "Boolean" and not isinstance(value, bool):
-                problems.append(f"{where}: fmus.{name}.parameters.{pname} must be true or false (Boolean), got {value!r}")
-            elif var.type == "String" and not isinstance(value, str):
-                problems.append(f"{where}: fmus.{name}.parameters.{pname} must be a string, got {value!r}")
+            elif entry.builtin is None and (problem := type_problem(value, var.type) or _finite_problem(value)):
+                problems.append(f"{where}: fmus.{name}.parameters.{pname}: {problem}")
 
     where = scenario.where("connections")
     connections: list[tuple[str, str, str, str]] = []

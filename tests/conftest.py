@@ -8,7 +8,20 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import pytest  # noqa: E402
+import pytest
+
+
+@pytest.fixture(scope="session", autouse=True)
+def isolated_compliance_cache(tmp_path_factory):
+    """The Part I compliance cache of this session: a fresh folder, never the user's ~/.cache."""
+    root = tmp_path_factory.mktemp("railcosim_cache")
+    old = os.environ.get("RAILCOSIM_CACHE_DIR")
+    os.environ["RAILCOSIM_CACHE_DIR"] = str(root)
+    yield root
+    if old is None:
+        os.environ.pop("RAILCOSIM_CACHE_DIR", None)
+    else:
+        os.environ["RAILCOSIM_CACHE_DIR"] = old
 
 
 @pytest.fixture(scope="session")
@@ -93,3 +106,41 @@ def independent_mcap_reader():
                     "statisticsMessageCount": summary.statistics.message_count if summary.statistics else None}
 
     return read
+
+
+def _decode_mcap(path, topics=None):
+    """Every message of an MCAP file as (topic, log_time, publish_time, dict), read with the mcap package
+    and decoded from the schema stored in the file by google.protobuf (protobuf topics) or json (JSON
+    topics): readers independent of railcosim's own (orchestrator.log_reader, flat_record)."""
+    import json
+
+    from google.protobuf import (
+        descriptor_pb2,
+        descriptor_pool,
+        json_format,
+        message_factory,
+    )
+    from mcap.reader import make_reader
+
+    classes, out = {}, []
+    with open(path, "rb") as fh:
+        for schema, channel, m in make_reader(fh).iter_messages(topics=topics):
+            if channel.message_encoding == "protobuf":
+                if schema.id not in classes:
+                    pool = descriptor_pool.DescriptorPool()
+                    for f in descriptor_pb2.FileDescriptorSet.FromString(schema.data).file:
+                        pool.Add(f)
+                    classes[schema.id] = message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
+                msg = classes[schema.id].FromString(m.data)
+                record = json_format.MessageToDict(msg, preserving_proto_field_name=True,
+                                                   always_print_fields_with_no_presence=True)
+            else:
+                assert channel.message_encoding == "json", channel.message_encoding
+                record = json.loads(m.data)
+            out.append((channel.topic, m.log_time, m.publish_time, record))
+    return out
+
+
+@pytest.fixture(scope="session")
+def decode_mcap():
+    return _decode_mcap

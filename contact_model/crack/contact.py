@@ -55,8 +55,9 @@ class Problem:
 class Solution:
     """Forces (N/m), approach δ (m), rigid shift Δρ (m), gaps/slips (m), status and iteration count.
 
-    stick: True where the surface node sticks (in contact), slip: True where it slides;
-    crack_closed: True where the crack pair is in contact.
+    stick: True where the surface node sticks (in contact), slip: True where it slides; slip_sign: ±1 on
+    slip nodes with q = μ p · slip_sign, 0 elsewhere; crack_closed: True where the crack pair is in contact;
+    crack_stick, crack_slip_sign likewise for the faces.
     """
 
     p: np.ndarray
@@ -73,6 +74,8 @@ class Solution:
     slip: np.ndarray
     crack_closed: np.ndarray
     crack_stick: np.ndarray
+    slip_sign: np.ndarray
+    crack_slip_sign: np.ndarray
     iterations: int
 
 
@@ -111,17 +114,20 @@ def _solve_sets(prob: Problem, contact, stick, sgn, closed, cstick, csgn):
     wq = np.where(slip, sgn * prob.mu, 0.0)[iP]
     wt = np.where(cslip, csgn * prob.mu_faces, 0.0)[iL]
     rows = np.concatenate([iP, ns + iQ, 2 * ns + iL, 2 * ns + nc + iT])
-    cols_p = A[np.ix_(rows, iP)] + A[np.ix_(rows, ns + iP)] * wq
-    cols_q = A[np.ix_(rows, ns + iQ)]
-    cols_l = A[np.ix_(rows, 2 * ns + iL)] + A[np.ix_(rows, 2 * ns + nc + iL)] * wt
-    cols_t = A[np.ix_(rows, 2 * ns + nc + iT)]
     m = len(rows)
     nP, nQ = len(iP), len(iQ)
     # with no sticking node the wheel's rigid shift is free and sum q = 0 cannot be imposed (gross slip,
     # or mu = 0 where q = 0 anyway): drop that unknown and row
     k = 2 if nQ else 1
     M = np.zeros((m + k, m + k))
-    M[:m, :m] = np.hstack([cols_p, cols_q, cols_l, cols_t])
+    j = 0
+    for cols, folded, w in ((iP, ns + iP, wq), (ns + iQ, None, None), (2 * ns + iL, 2 * ns + nc + iL, wt),
+                            (2 * ns + nc + iT, None, None)):
+        block = A[np.ix_(rows, cols)]
+        if folded is not None and w.any():  # slip forces folded into their normal force's column
+            block += A[np.ix_(rows, folded)] * w
+        M[:m, j:j + len(cols)] = block
+        j += len(cols)
     M[:nP, m] = -1.0  # -delta in the gap rows
     M[m, :nP] = 1.0  # sum p = P
     rhs = np.concatenate([-prob.gap_surface[iP], prob.v_prev[iQ], -prob.gap_crack[iL], prob.w_prev[iT], [prob.load, 0.0][:k]])
@@ -146,15 +152,20 @@ def _solve_sets(prob: Problem, contact, stick, sgn, closed, cstick, csgn):
 
 
 def solve(prob: Problem, contact: np.ndarray, stick: np.ndarray, closed: np.ndarray,
-          cstick: np.ndarray | None = None, max_iterations: int = 60) -> Solution:
+          cstick: np.ndarray | None = None, max_iterations: int = 60,
+          sign: np.ndarray | None = None, crack_sign: np.ndarray | None = None) -> Solution:
     """Solve one step starting from the given sets (e.g. those of the previous position).
+
+    ``sign``, ``crack_sign``: starting slip directions (the previous position's ``slip_sign`` and
+    ``crack_slip_sign``; 0 = unknown, found by the first iteration). They only choose where the iteration
+    starts; the settled sets are checked against the complementarity conditions either way.
 
     The complementarity parameter is c = 1/diag(A); should the sets cycle, the iteration restarts from
     the given sets with c scaled by 4, 1/4 and 16 (the solution does not depend on c). Raises
     ContactError when no attempt settles within ``max_iterations`` iterations.
     """
     for c_scale in (1.0, 4.0, 0.25, 16.0):
-        sol = _iterate(prob, contact, stick, closed, cstick, max_iterations, c_scale)
+        sol = _iterate(prob, contact, stick, closed, cstick, max_iterations, c_scale, sign, crack_sign)
         if sol is not None:
             return sol
     raise ContactError(f"active-set iteration did not settle in {max_iterations} iterations for any "
@@ -162,14 +173,15 @@ def solve(prob: Problem, contact: np.ndarray, stick: np.ndarray, closed: np.ndar
                        "at the start)")
 
 
-def _iterate(prob: Problem, contact, stick, closed, cstick, max_iterations: int, c_scale: float) -> Solution | None:
+def _iterate(prob: Problem, contact, stick, closed, cstick, max_iterations: int, c_scale: float,
+             sign=None, crack_sign=None) -> Solution | None:
     ns, nc = prob.ns, prob.nc
     contact = contact.copy()
     stick = stick.copy() & contact
     closed = closed.copy()
     cstick = np.zeros(nc, dtype=bool) if cstick is None or prob.mu_faces == 0 else cstick & closed
-    sgn = np.zeros(ns)
-    csgn = np.zeros(nc)
+    sgn = np.zeros(ns) if sign is None else np.asarray(sign, dtype=float).copy()
+    csgn = np.zeros(nc) if crack_sign is None or prob.mu_faces == 0 else np.asarray(crack_sign, dtype=float).copy()
     for it in range(1, max_iterations + 1):
         if not contact.any():
             contact[np.argmin(prob.gap_surface)] = True
@@ -181,7 +193,9 @@ def _iterate(prob: Problem, contact, stick, closed, cstick, max_iterations: int,
                 and (prob.mu_faces == 0 or np.array_equal(new[5][closed & ~cstick], csgn[closed & ~cstick])))
         if same:
             h, dv, g, dw, _zeta, _pt = new[6]
+            slip, cslip = contact & ~stick, closed & ~cstick
             return Solution(f[:ns], f[ns:2 * ns], f[2 * ns:2 * ns + nc], f[2 * ns + nc:], float(delta), float(drho),
-                            h, dv, g, dw, stick.copy(), contact & ~stick, closed.copy(), cstick.copy(), it)
+                            h, dv, g, dw, stick.copy(), slip, closed.copy(), cstick.copy(),
+                            np.where(slip, sgn, 0.0), np.where(cslip, csgn, 0.0), it)
         contact, stick, sgn, closed, cstick, csgn = new[0], new[1], new[2], new[3], new[4], new[5]
     return None

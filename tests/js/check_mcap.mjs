@@ -1,12 +1,11 @@
-// Read an MCAP file with the official TypeScript library, as Foxglove-style viewers do, and print
-// what it holds as JSON. Two independent passes: the indexed reader (summary, footer, chunk
+// Check an MCAP file with the official TypeScript library, as Foxglove-style viewers read it, and print
+// what it holds as JSON (read_log.mjs decodes a log's messages; this script only checks a file's integrity). Two independent passes: the indexed reader (summary, footer, chunk
 // indexes; every message and attachment with its CRC checked) and the stream reader over the
 // whole file (chunk CRCs and the data-section CRC checked). Exit code 1 and the reason on stderr
 // when either pass refuses the file.
 //
 // Usage: node check_mcap.mjs FILE.mcap
 import { McapIndexedReader, McapStreamReader } from "@mcap/core";
-import { FileHandleReadable } from "@mcap/nodejs";
 import { loadDecompressHandlers } from "@mcap/support";
 import { open, readFile } from "node:fs/promises";
 
@@ -19,10 +18,15 @@ if (!path) {
 async function indexedPass(decompressHandlers) {
   const handle = await open(path, "r");
   try {
-    const reader = await McapIndexedReader.Initialize({
-      readable: new FileHandleReadable(handle),
-      decompressHandlers,
-    });
+    const readable = {
+      size: async () => BigInt((await handle.stat()).size),
+      read: async (offset, length) => {
+        const buffer = new Uint8Array(Number(length));
+        await handle.read(buffer, 0, Number(length), Number(offset));
+        return buffer;
+      },
+    };
+    const reader = await McapIndexedReader.Initialize({ readable, decompressHandlers });
     const topics = {};
     let messages = 0;
     for await (const message of reader.readMessages({ validateCrcs: true })) {
