@@ -80,14 +80,16 @@ def _finite_problem(value) -> str | None:
     return None
 
 
-def _unconnected_input_problems(scenario: Scenario, variables: dict, fed: dict) -> list[str]:
-    """Inputs no connection feeds, unless the scenario lists them in fmus.NAME.unconnected_inputs."""
+def _unconnected_input_problems(scenario: Scenario, variables: dict, fed: dict, attempted: set) -> list[str]:
+    """Inputs no connection feeds, unless the scenario lists them in fmus.NAME.unconnected_inputs (or a
+    connection meant to feed them, ``attempted``, has a problem of its own, reported already)."""
     problems = []
     for name, entry in scenario.fmus.items():
         names = list(variables[name])
         allowed = {var for pattern in entry.unconnected_inputs for var in _expand(pattern, names).values()}
         missing = [v for v, sv in variables[name].items()
-                   if sv.causality == "input" and (name, v) not in fed and v not in allowed]
+                   if sv.causality == "input" and (name, v) not in fed and (name, v) not in attempted
+                   and v not in allowed]
         if missing:
             problems.append(f"{scenario.where(f'fmus.{name}')}: input{'s' if len(missing) > 1 else ''} of '{name}' "
                             f"not connected: {', '.join(missing)}; connect them in [[connections]], or list them in "
@@ -117,11 +119,13 @@ def resolve_wiring(scenario: Scenario, model_descriptions: dict) -> Wiring:
     where = scenario.where("connections")
     connections: list[tuple[str, str, str, str]] = []
     fed: dict[tuple[str, str], str] = {}
+    attempted: set[tuple[str, str]] = set()  # inputs a connection names, whether or not it resolves
     tolerances: dict[tuple[str, str], float] = {}
     for k, (src_ref, dst_ref, *tol) in enumerate(scenario.connections):
         src_inst, src_pat = src_ref.split(".", 1)
         dst_inst, dst_pat = dst_ref.split(".", 1)
         src_names, dst_names = _expand(src_pat, list(variables[src_inst])), _expand(dst_pat, list(variables[dst_inst]))
+        attempted.update((dst_inst, d) for d in dst_names.values())
         label = f"connection {src_ref} -> {dst_ref}"
         if not src_names:
             problems.append(f"{where}: {label}: no variable of '{src_inst}' matches {src_pat}")
@@ -155,7 +159,7 @@ def resolve_wiring(scenario: Scenario, model_descriptions: dict) -> Wiring:
             if tol and tol[0] is not None:
                 tolerances[(src_inst, s)] = float(tol[0])
 
-    problems += _unconnected_input_problems(scenario, variables, fed)
+    problems += _unconnected_input_problems(scenario, variables, fed, attempted)
     order = scenario.coupling.order or list(scenario.fmus)
     if problems:
         raise ScenarioError(problems)

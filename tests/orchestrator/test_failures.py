@@ -31,15 +31,17 @@ def test_fmu_failing_at_step_n(build_test_fmu, short_scenario, tmp_path, built_f
     assert any(b"fmi2DoStep" in d for d in logs)
 
 
-def test_a_foreign_fmus_parameter_of_the_wrong_fmi_type_is_refused_before_the_run(failing_track_fmu, short_scenario,
+def test_a_foreign_fmus_parameter_of_the_wrong_fmi_type_is_refused_before_the_run(build_test_fmu, short_scenario,
                                                                                   built_fmus):
     """FMI 2.0 types: the master would have set int(5.5) = 5 and bool("false") = True silently."""
-    scenario = short_scenario(track=str(failing_track_fmu))
-    scenario.fmus["track"].parameters["fail_at_step"] = 5.5
+    scenario = short_scenario(track=str(build_test_fmu("faulty_track_fmu.py")))
+    scenario.fmus["track"].parameters["fault_at_step"] = 5.5
     with pytest.raises(ScenarioError) as info:
         run_scenario(scenario)
     expected = "expected an Integer (a whole number, no decimal point), got 5.5"
-    assert info.value.problems == [f"{scenario.file}: fmus.track.parameters.fail_at_step: {expected}"]
+    where = scenario.where("fmus.track.parameters.fault_at_step")  # the --track option that brought this FMU in
+    assert where.startswith("--track ")
+    assert info.value.problems == [f"{where}: fmus.track.parameters.fault_at_step: {expected}"]
 
 
 def test_nonconvergence_is_an_error_with_a_partial_log(short_scenario, tmp_path, built_fmus):

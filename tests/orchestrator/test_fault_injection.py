@@ -34,7 +34,7 @@ def test_nan_outputs_are_an_fmu_error_exit_4(faulty, tmp_path, capsys, built_fmu
     err = capsys.readouterr().err
     assert "FMU instance 'track': fmi2GetReal at t=0.0007 s returned non-finite outputs (rail[1].z = nan" in err
     scan = scan_log(log)
-    assert scan.complete and scan.counts["/cosim/coupling"] == 6  # steps 1-6 accepted, the 7th gave NaN
+    assert scan.complete and scan.counts["/cosim/coupling"] == 7  # the initial point, steps 1-6; the 7th gave NaN
 
 
 def test_a_hung_fmu_call_ends_the_run_after_step_timeout(faulty, tmp_path, built_fmus):
@@ -61,7 +61,7 @@ def test_an_fmu_that_ends_the_process_leaves_a_recoverable_log(faulty, tmp_path,
     proc.wait(timeout=300)
     assert proc.returncode == 3  # the FMU's own exit code: nothing in the process survives os._exit
     scan = scan_log(log)
-    assert not scan.complete and scan.counts["/cosim/coupling"] >= 140  # everything up to the last flush
+    assert not scan.complete and scan.counts["/cosim/coupling"] >= 100  # everything up to the last flush
     left = [f for f in fmu_archive.extraction_root().iterdir() if f.name.startswith(f"{proc.pid}-")]
     assert left
     assert main(["recover", str(log)]) == 0

@@ -73,7 +73,7 @@ def test_two_runs_on_one_path_never_mix(tmp_path, built_fmus):
     loser = next(err for code, err in results if code == 2)
     assert "shared.mcap" in loser and ("exists" in loser or "another" in loser)
     scan = scan_log(target)
-    assert scan.complete and scan.counts["/cosim/coupling"] == 500
+    assert scan.complete and scan.counts["/cosim/coupling"] == 501  # the initial point and 500 steps
 
 
 def _limit_file_size(limit):

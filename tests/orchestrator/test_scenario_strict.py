@@ -161,6 +161,6 @@ def test_fmu_parameters_get_their_declared_type(build_test_fmu, built_fmus):
         validate_scenario(track=fmu, overrides=["fmus.track.parameters.fault=nan", 'fmus.track.parameters.hang_s="1"',
                                                 "fmus.track.parameters.stiffness=inf", "log.enabled=false"])
     msg = str(info.value)
-    assert "--set fmus.track.parameters.fault=nan: fmus.track.parameters.fault must be a whole number (32-bit Integer)" in msg
-    assert "fmus.track.parameters.hang_s must be a finite number (Real), got '1'" in msg
-    assert "fmus.track.parameters.stiffness must be a finite number (Real), got inf" in msg
+    assert "--set fmus.track.parameters.fault=nan: fmus.track.parameters.fault: expected an Integer" in msg
+    assert "fmus.track.parameters.hang_s: expected a Real (a number), got '1'" in msg
+    assert "fmus.track.parameters.stiffness: expected a finite number, got inf" in msg

@@ -90,4 +90,4 @@ def test_a_second_ctrl_c_inside_an_fmu_call_waits_for_it(tmp_path, build_test_fm
     assert "still stopping, waiting for the FMU call in progress to return" in err
     assert time.perf_counter() - t_signal > 1.5  # it waited for the 2 s call instead of raising inside it
     scan = scan_log(log)
-    assert scan.complete and scan.counts["/cosim/coupling"] == 3  # the step in progress completed, then stop
+    assert scan.complete and scan.counts["/cosim/coupling"] == 4  # initial point, 3 steps: the one in progress completed
