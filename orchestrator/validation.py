@@ -58,18 +58,12 @@ def _restricted(scenario: Scenario, loaded: set[str]) -> Scenario:
 def check_loaded(scenario: Scenario) -> tuple[list[str], dict[str, Path]]:
     """Problems of a scenario whose file parsed (FMU archives, wiring, parameters, log target), and the
     FMU paths."""
-    from orchestrator.execution import check_builtin_parameters, default_log_path
+    from orchestrator.execution import check_against_fmus, default_log_path
     from orchestrator.mcap_log import log_target_problems
-    from orchestrator.wiring import resolve_wiring
 
     paths, descriptions, problems = _fmu_problems(scenario)
-    partial = _restricted(scenario, set(descriptions))
-    try:
-        resolve_wiring(partial, descriptions)
-    except ScenarioError as exc:
-        problems += exc.problems
-    try:
-        check_builtin_parameters(partial)
+    try:  # wiring and parameters of the FMUs that could be read
+        check_against_fmus(_restricted(scenario, set(descriptions)), descriptions)
     except ScenarioError as exc:
         problems += exc.problems
     if scenario.log.enabled:
