@@ -26,7 +26,7 @@ from scipy.optimize import brentq
 from contact_model.hertz import HertzGeometry, hertz_contact
 from contact_model.irregularity import Irregularity
 
-N_WHEELS = 4
+DEFAULT_WHEELS = 4  # one bogie
 NORMAL_MODELS = ("hertz", "hertz_filtered", "winkler_strip")
 SLOPE_STEP_M = 1e-5  # central-difference step for the irregularity slope in the damping term
 WINDOW_HALF_LENGTHS = 3.0  # strips span +-3 static half-lengths: loads up to ~27x static stay inside
@@ -46,24 +46,28 @@ class ContactResult:
 
 
 class WheelRailNormalContact:
-    """Normal contact of four wheels on two rails, each rail with its own irregularity."""
+    """Normal contact of ``n_wheels`` wheels on two rails (odd wheels right, even left), each rail with its own
+    irregularity."""
 
     def __init__(self, geometry: HertzGeometry, right: Irregularity, left: Irregularity, model: str = "hertz",
-                 damping: float = 0.0, n_points: int = 121):
+                 damping: float = 0.0, n_points: int = 121, n_wheels: int = DEFAULT_WHEELS):
         if model not in NORMAL_MODELS:
             raise ValueError(f"normal contact model must be one of {NORMAL_MODELS}, got {model!r}")
         if not damping >= 0:
             raise ValueError(f"contact damping must be >= 0 N s/m, got {damping!r}")
         if n_points < 11:
             raise ValueError(f"contact n_points must be >= 11, got {n_points!r}")
+        if n_wheels < 2 or n_wheels % 2:
+            raise ValueError(f"the wheel count must be even and >= 2 (wheels in pairs per wheelset), got {n_wheels!r}")
+        self.n_wheels = n_wheels
         self._unit = hertz_contact(geometry, 1.0)  # a, b, p0 scale with P^(1/3)
         self.C_H = self._unit.C_H
         self.A_strip = 2.0 * geometry.curvatures[0]
         self.strip_constant = 0.75 * self.C_H * math.sqrt(self.A_strip)
         self.model, self.damping, self.n_points = model, damping, n_points
         self.rails = (right, left)
-        self.state = {"closure": np.zeros(N_WHEELS), "offsets": np.zeros((N_WHEELS, n_points)),
-                      "weights": np.zeros((N_WHEELS, n_points))}  # weights: patch average of hertz_filtered
+        self.state = {"closure": np.zeros(n_wheels), "offsets": np.zeros((n_wheels, n_points)),
+                      "weights": np.zeros((n_wheels, n_points))}  # weights: patch average of hertz_filtered
 
     # ------------------------------------------------------------------ irregularity
     def irregularity(self, x: np.ndarray) -> np.ndarray:
@@ -94,7 +98,7 @@ class WheelRailNormalContact:
             t = np.linspace(-1.0, 1.0, self.n_points)
             w = np.sqrt(np.clip(1 - t**2, 0, None))
             self.state["offsets"] = a0[:, None] * t[None, :]
-            self.state["weights"] = np.tile(w / w.sum(), (N_WHEELS, 1))
+            self.state["weights"] = np.tile(w / w.sum(), (self.n_wheels, 1))
         elif self.model == "winkler_strip":
             half = np.sqrt(delta0 / self.A_strip) * WINDOW_HALF_LENGTHS
             t = np.linspace(-1.0, 1.0, self.n_points)
@@ -106,10 +110,10 @@ class WheelRailNormalContact:
         """Approach c giving force F at position x (static, no damping)."""
         if self.model != "winkler_strip":
             return (F / self.C_H) ** (2 / 3) + self.seen_irregularity(x)
-        out = np.empty(N_WHEELS)
-        for i in range(N_WHEELS):
+        out = np.empty(self.n_wheels)
+        for i in range(self.n_wheels):
             def residual(c, i=i):
-                return self._strip_forces(np.full(N_WHEELS, c), x)[0][i] - F[i]
+                return self._strip_forces(np.full(self.n_wheels, c), x)[0][i] - F[i]
             hi = 10 * (F[i] / self.C_H) ** (2 / 3) + 1e-3
             out[i] = brentq(residual, -1e-2, hi, xtol=1e-16, rtol=1e-14)
         return out

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import ast
 import contextlib
+import dataclasses
 import functools
 import hashlib
 import html
@@ -58,14 +59,23 @@ GUID_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
 ZIP_DATE = (1980, 1, 1, 0, 0, 0)  # the earliest a zip entry can carry: no build time in the archive
 
 
+STRUCTURE_KEYS = ("wheels",)  # the structural (build-time) parameters a built-in FMU can take
+
+
 @dataclass(frozen=True)
 class FmuSpec:
-    """A buildable FMU: its name (also the .fmu file stem), role and adapter script."""
+    """A buildable FMU: its name, role, adapter script and structural parameters (sorted (key, value) pairs; none:
+    the adapter's defaults). The .fmu file stem is the name with the structure, e.g. lumped_modal_8wheels."""
 
     name: str
     role: str  # vehicle | track | wheel_rail
     script: Path
     summary: str
+    structure: tuple[tuple[str, int], ...] = ()
+
+    @property
+    def stem(self) -> str:
+        return self.name + "".join(f"_{value}{key}" for key, value in self.structure)
 
 
 def discover_fmus() -> dict[str, FmuSpec]:
@@ -93,6 +103,57 @@ def adapter_module(name: str):
     """The imported adapter module of a built-in FMU (its default_parameters and make_model)."""
     rel = FMU_SPECS[name].script.relative_to(REPO_ROOT).with_suffix("")
     return importlib.import_module(".".join(rel.parts))
+
+
+def _slave_class(module):
+    """The adapter module's concrete RailcosimSlave class."""
+    import inspect
+
+    from fmus.fmu_runtime import RailcosimSlave
+
+    found = [c for _, c in inspect.getmembers(module, inspect.isclass)
+             if issubclass(c, RailcosimSlave) and not inspect.isabstract(c) and c.__module__ == module.__name__]
+    if len(found) != 1:
+        raise RuntimeError(f"expected one concrete RailcosimSlave class in {module.__name__}, found {found}")
+    return found[0]
+
+
+def default_wheels(name: str) -> int:
+    """The wheel count of the built-in FMU ``name`` built without a structure."""
+    return _slave_class(adapter_module(name)).default_wheels
+
+
+def wheel_count(spec: FmuSpec) -> int:
+    """The wheel count (ports wheel[1..N]) of an FMU built from ``spec``."""
+    return dict(spec.structure).get("wheels", default_wheels(spec.name))
+
+
+def wheel_count_problem(name: str, n_wheels: int) -> str | None:
+    """Why the built-in FMU ``name`` cannot be built with ``n_wheels`` wheels (None if it can): the adapter
+    module's own ``wheel_count_problem``, else wheels in pairs per wheelset (even, >= 2)."""
+    module = adapter_module(name)
+    if hasattr(module, "wheel_count_problem"):
+        return module.wheel_count_problem(n_wheels)
+    return None if n_wheels >= 2 and n_wheels % 2 == 0 else f"wheels come in pairs per wheelset: an even number >= 2, not {n_wheels}"
+
+
+def structured(name: str, structure: dict) -> FmuSpec:
+    """The spec of built-in FMU ``name`` with structural parameters ``structure`` (e.g. {"wheels": 8}); raises
+    ValueError naming the key and what is expected. A value equal to the adapter's default gives the plain FMU."""
+    spec = FMU_SPECS[name]
+    problems = [f"unknown structural parameter {key!r}; known: {', '.join(STRUCTURE_KEYS)}"
+                for key in structure if key not in STRUCTURE_KEYS]
+    wheels = structure.get("wheels")
+    if wheels is not None:
+        if isinstance(wheels, bool) or not isinstance(wheels, int):
+            problems.append(f"wheels must be a whole number, got {wheels!r}")
+        elif (text := wheel_count_problem(name, wheels)) is not None:
+            problems.append(f"wheels = {wheels}: {name}: {text}")
+    if problems:
+        raise ValueError("; ".join(problems))
+    if wheels is None or wheels == default_wheels(name):
+        return spec
+    return dataclasses.replace(spec, structure=(("wheels", wheels),))
 
 
 def _module_file(module: str) -> Path | None:
@@ -212,7 +273,8 @@ def source_digest(spec: FmuSpec) -> str:
     and the build environment."""
     import pythonfmu
 
-    h = hashlib.sha256(f"pythonfmu {pythonfmu.__version__}\n{default_experiment()}\n{build_environment()}\n".encode())
+    h = hashlib.sha256(f"pythonfmu {pythonfmu.__version__}\n{default_experiment()}\n{build_environment()}\n"
+                       f"{spec.structure or ''}".encode())
     for f in [spec.script, *shipped_sources(spec.script), *BUILD_CODE]:
         h.update(str(f.relative_to(REPO_ROOT)).encode() + b"\0" + f.read_bytes())
     return h.hexdigest()
@@ -220,7 +282,7 @@ def source_digest(spec: FmuSpec) -> str:
 
 def private_package(spec: FmuSpec, digest: str) -> str:
     """The package name the FMU's copy of the railcosim sources lives under."""
-    return f"railcosim_{spec.name}_{digest[:12]}"
+    return f"railcosim_{spec.stem}_{digest[:12]}"
 
 
 def rewrite_imports(path: Path, package: str) -> str:
@@ -250,18 +312,18 @@ def rewrite_imports(path: Path, package: str) -> str:
     return "".join(lines)
 
 
-def fmu_path(name: str) -> Path:
-    return BUILD_DIR / f"{name}.fmu"
+def fmu_path(stem: str) -> Path:
+    return BUILD_DIR / f"{stem}.fmu"
 
 
-def _digest_path(name: str) -> Path:
-    return BUILD_DIR / f"{name}.sha256"
+def _digest_path(stem: str) -> Path:
+    return BUILD_DIR / f"{stem}.sha256"
 
 
 def is_stale(spec: FmuSpec) -> bool:
     """True if the FMU is missing or was built from other sources."""
-    digest_file = _digest_path(spec.name)
-    return not (fmu_path(spec.name).is_file() and digest_file.is_file()
+    digest_file = _digest_path(spec.stem)
+    return not (fmu_path(spec.stem).is_file() and digest_file.is_file()
                 and digest_file.read_text().strip() == source_digest(spec))
 
 
@@ -279,6 +341,10 @@ def _stage_sources(spec: FmuSpec, package: str, resources: Path) -> str:
     (resources / f"{slave_module}.py").write_text(rewrite_imports(spec.script, package))
     (resources / MANIFEST_NAME).write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n")
     (resources / "slavemodule.txt").write_text(slave_module)
+    if spec.structure:
+        from fmus.fmu_runtime import STRUCTURE_FILE
+
+        (resources / STRUCTURE_FILE).write_text(json.dumps(dict(spec.structure), sort_keys=True) + "\n")
     import pythonfmu
 
     runtime = resources / "pythonfmu"
@@ -373,11 +439,11 @@ def content_guid(entries: dict[str, bytes], draft: bytes) -> str:
 
 
 def build_fmu(spec: FmuSpec) -> Path:
-    """Build one FMU into fmus/build/<name>.fmu (atomically: a failed build leaves the old file)."""
+    """Build one FMU into fmus/build/<stem>.fmu (atomically: a failed build leaves the old file)."""
     BUILD_DIR.mkdir(parents=True, exist_ok=True)
     digest = source_digest(spec)
     package = private_package(spec, digest)
-    with tempfile.TemporaryDirectory(prefix=f"railcosim_{spec.name}_") as tmp:
+    with tempfile.TemporaryDirectory(prefix=f"railcosim_{spec.stem}_") as tmp:
         root = Path(tmp) / "fmu"
         resources = root / "resources"
         resources.mkdir(parents=True)
@@ -391,18 +457,19 @@ def build_fmu(spec: FmuSpec) -> Path:
         entries["documentation/index.html"] = _documentation(spec, model_identifier, env, loader)
         guid = content_guid(entries, draft)
         entries["modelDescription.xml"] = draft.replace(f'guid="{GUID_PLACEHOLDER}"'.encode(), f'guid="{guid}"'.encode(), 1)
-        staged = Path(tmp) / f"{spec.name}.fmu"
+        staged = Path(tmp) / f"{spec.stem}.fmu"
         _write_zip(staged, entries)
-        shutil.move(str(staged), fmu_path(spec.name))
-    _digest_path(spec.name).write_text(digest + "\n")
-    return fmu_path(spec.name)
+        shutil.move(str(staged), fmu_path(spec.stem))
+    _digest_path(spec.stem).write_text(digest + "\n")
+    return fmu_path(spec.stem)
 
 
-def ensure_built(names: list[str] | None = None, force: bool = False) -> dict[str, tuple[Path, bool]]:
-    """Build the named FMUs (all by default) if stale or forced; returns name -> (path, rebuilt)."""
+def ensure_built(targets: list[str | FmuSpec] | None = None, force: bool = False) -> dict[str, tuple[Path, bool]]:
+    """Build the FMUs (names of built-in FMUs or specs with a structure; all plain ones by default) if stale or
+    forced; returns file stem (the name, for a plain FMU) -> (path, rebuilt)."""
     result = {}
-    for name in names or list(FMU_SPECS):
-        spec = FMU_SPECS[name]
+    for target in targets or list(FMU_SPECS):
+        spec = FMU_SPECS[target] if isinstance(target, str) else target
         rebuilt = force or is_stale(spec)
-        result[name] = (build_fmu(spec) if rebuilt else fmu_path(name), rebuilt)
+        result[spec.stem] = (build_fmu(spec) if rebuilt else fmu_path(spec.stem), rebuilt)
     return result

@@ -73,7 +73,21 @@ COMMON_PARAMETER_SPECS = {  # declared by every railcosim FMU
         "last accepted ones; second order in h)")}
 _VARIABLE_TYPES = {"Real": (Real, float), "Integer": (Integer, int), "Boolean": (Boolean, bool), "String": (String, str)}
 _UNIT_PREFIX = re.compile(r"^\[([^\]]*)\]\s*(.*)$", re.S)
-N_WHEELS = 4  # the interface contract's wheels: 1 = wheelset 1 right, 2 = wheelset 1 left, 3, 4 likewise
+DEFAULT_WHEELS = 4  # the interface contract's wheels of one bogie: 1 = wheelset 1 right, 2 = wheelset 1 left, 3, 4 likewise
+STRUCTURE_FILE = "railcosim_structure.json"  # in an FMU's resources: its build-time structural parameters, {"wheels": N}
+
+
+def read_structure(resources: str | os.PathLike | None) -> dict[str, Any]:
+    """The structural parameters an FMU was built with (its resources' STRUCTURE_FILE), {} without one."""
+    if not resources:
+        return {}
+    path = os.path.join(os.fspath(resources), STRUCTURE_FILE)
+    if not os.path.isfile(path):
+        return {}
+    import json
+
+    with open(path, encoding="utf-8") as fh:
+        return json.load(fh)
 
 
 def balance_pythonfmu_module_dict(module_name: str) -> None:
@@ -132,7 +146,7 @@ def split_unit(text: str) -> tuple[str, str]:
     return ("" if unit == "1" else unit), m.group(2).strip()
 
 
-Dependencies = Callable[[int], Iterable[str]]  # wheel index i (1..N) -> input names
+Dependencies = Callable[[int], Iterable[str]]  # wheel index i (1..n_wheels) -> input names
 
 
 class RailcosimSlave(Fmi2Slave):
@@ -140,10 +154,13 @@ class RailcosimSlave(Fmi2Slave):
 
     author = "railcosim"
     license = "Apache-2.0"
+    default_wheels = DEFAULT_WHEELS  # the wheel count of an FMU built without a structure (or instantiated directly)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         balance_pythonfmu_module_dict(type(self).__module__)
+        self.structure: dict[str, Any] = read_structure(kwargs.get("resources"))
+        self.n_wheels = int(self.structure.get("wheels", type(self).default_wheels))  # ports wheel[1..n_wheels]
         self.params: dict[str, Any] = {}
         self.parameter_specs: dict[str, ParameterSpec] = {}
         self.ports: dict[str, PortDeclaration] = {}
@@ -220,7 +237,7 @@ class RailcosimSlave(Fmi2Slave):
     def add_wheel_inputs(self, table, body: str = "wheel") -> None:
         """Inputs ``body[i].key`` for every wheel i from rows (key, start, description with {i}[, nominal])."""
         for key, start, text, *nominal in table:
-            for i in range(1, N_WHEELS + 1):
+            for i in range(1, self.n_wheels + 1):
                 self.add_input(f"{body}[{i}].{key}", start, text.format(i=i), *nominal)
 
     def add_wheel_outputs(self, table, body: str = "wheel", step_dependencies: Dependencies | None = None,
@@ -228,7 +245,7 @@ class RailcosimSlave(Fmi2Slave):
         """Outputs ``body[i].key`` for every wheel i from rows (key, description with {i}[, nominal]); the
         dependency callables give, per wheel, the inputs every output of the table depends on."""
         for key, text, *nominal in table:
-            for i in range(1, N_WHEELS + 1):
+            for i in range(1, self.n_wheels + 1):
                 self.add_output(f"{body}[{i}].{key}", text.format(i=i),
                                 step_dependencies(i) if step_dependencies else (),
                                 initial_dependencies(i) if initial_dependencies else (), *nominal)

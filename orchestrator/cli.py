@@ -133,15 +133,24 @@ def cmd_export_ssp(args) -> int:
 
 
 def cmd_build(args) -> int:
-    from fmus.build import FMU_SPECS, ensure_built
+    from fmus.build import FMU_SPECS, ensure_built, structured
     from fmus.host_loader import build_environment, describe_binary
 
     names = args.names or list(FMU_SPECS)
     unknown = [n for n in names if n not in FMU_SPECS]
     if unknown:
         raise ScenarioError([f"unknown FMU {n!r}; built-in FMUs: {', '.join(FMU_SPECS)}" for n in unknown])
+    structure = {} if args.wheels is None else {"wheels": args.wheels}
+    specs, problems = [], []
+    for name in names:
+        try:
+            specs.append(structured(name, structure))
+        except ValueError as exc:
+            problems.append(f"--wheels: {exc}")
+    if problems:
+        raise ScenarioError(problems)
     env = build_environment()
-    for name, (path, rebuilt) in ensure_built(names, force=args.force).items():
+    for name, (path, rebuilt) in ensure_built(specs, force=args.force).items():
         print(f"{name}: {path} ({'built' if rebuilt else 'up to date'}; linux64: {describe_binary(path, env)})")
     return 0
 
@@ -254,6 +263,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("build", help="build the built-in FMUs into fmus/build/ (only stale ones unless --force)")
     p.add_argument("names", nargs="*", help="FMU names (default: all)")
     p.add_argument("--force", action="store_true")
+    p.add_argument("--wheels", type=int, help="build for this many wheels (structural parameter; files "
+                                              "fmus/build/<name>_<N>wheels.fmu unless N is the FMU's default)")
     p.set_defaults(func=cmd_build)
 
 

@@ -42,11 +42,11 @@ _UNIT_IN_DESCRIPTION = re.compile(r"^\[([^\]]*)\]\s*(.*)$")
 
 def resolve_fmu_paths(scenario: Scenario) -> dict[str, Path]:
     """Path of each instance's FMU; built-in FMUs are (re)built here if stale."""
-    from fmus.build import ensure_built
+    from fmus.build import ensure_built, structured
 
-    builtins = sorted({e.builtin for e in scenario.fmus.values() if e.builtin})
-    built = ensure_built(builtins) if builtins else {}
-    return {name: (built[e.builtin][0] if e.builtin else e.path) for name, e in scenario.fmus.items()}
+    specs = {name: structured(e.builtin, e.structure) for name, e in scenario.fmus.items() if e.builtin}
+    built = ensure_built(sorted(set(specs.values()), key=lambda spec: spec.stem)) if specs else {}
+    return {name: (built[specs[name].stem][0] if e.builtin else e.path) for name, e in scenario.fmus.items()}
 
 
 def check_builtin_parameters(scenario: Scenario) -> None:
@@ -54,7 +54,7 @@ def check_builtin_parameters(scenario: Scenario) -> None:
     choices), then build its FMI-free model from the values that passed, so that a bad value or a bad
     combination (a missing profile file, a mesh longer than the track) is reported before the run with
     file and key. Unknown names are left to the wiring check. Raises ScenarioError with every problem."""
-    from fmus.build import adapter_module
+    from fmus.build import adapter_module, structured, wheel_count
     from fmus.fmu_runtime import single_threaded_blas
     from fmus.parameters import parameter_problems
 
@@ -63,13 +63,14 @@ def check_builtin_parameters(scenario: Scenario) -> None:
         if entry.builtin is None:
             continue
         module = adapter_module(entry.builtin)
+        n_wheels = wheel_count(structured(entry.builtin, entry.structure))
         bad = parameter_problems(entry.parameters, module.parameter_specs())
         problems += [f"{scenario.where(f'fmus.{name}.parameters')}: fmus.{name}.parameters.{text}" for text in bad]
         if bad:
             continue
         try:
             with single_threaded_blas():
-                module.make_model(module.default_parameters() | entry.parameters)
+                module.make_model(module.default_parameters() | entry.parameters, n_wheels)
         except (ValueError, KeyError, OSError, TypeError, ArithmeticError) as exc:  # a value the model cannot use
             problems.append(f"{scenario.where(f'fmus.{name}.parameters')}: fmus.{name}.parameters: {exc}")
     if problems:

@@ -26,7 +26,7 @@ NONCONVERGENCE_POLICIES = ("error", "warn")
 T0_MODES = ("wallclock", "zero")
 SECTIONS = {"simulation", "coupling", "fmus", "connections", "log"}
 SIMULATION_KEYS = {"start_time", "stop_time", "step", "step_timeout"}
-FMU_KEYS = {"fmu", "parameters", "unconnected_inputs"}
+FMU_KEYS = {"fmu", "parameters", "unconnected_inputs", "structure"}
 CONNECTION_KEYS = {"from", "to", "tolerance"}
 LOG_KEYS = {"enabled", "path", "t0", "iterations", "flush_every_steps", "every", "overwrite"}
 MAX_TIME_S = 1e9  # MCAP log times are unsigned 64-bit ns after T0 (a wall-clock T0 is ~1.8e9 s)
@@ -53,6 +53,7 @@ class FmuEntry:
     builtin: str | None
     parameters: dict[str, Any] = field(default_factory=dict)
     unconnected_inputs: list[str] = field(default_factory=list)  # patterns of inputs left at their start value
+    structure: dict[str, Any] = field(default_factory=dict)  # a built-in FMU's structural parameters, e.g. wheels
 
 
 @dataclass
@@ -247,8 +248,9 @@ def apply_overrides(data: dict, file: Path, overrides: list[str] = (), track: st
             raise ScenarioError([f"{file}: --track given but the scenario has no [fmus.track] instance to replace"])
         old = fmus["track"]
         fmus["track"] = {"fmu": track}  # a different track model: its own defaults, not the old parameters
-        if isinstance(old, dict) and "unconnected_inputs" in old:  # the slot's open inputs stay open (a pattern
-            fmus["track"]["unconnected_inputs"] = old["unconnected_inputs"]  # the new track lacks matches nothing)
+        for kept in ("unconnected_inputs", "structure"):  # the slot's open inputs stay open (a pattern the new
+            if isinstance(old, dict) and kept in old:      # track lacks matches nothing), its wheel count the same
+                fmus["track"][kept] = old[kept]
         origins.overrides["fmus.track"] = (origin or f"--track {track}", cwd)
     for assignment in overrides:
         key = apply_override(data, assignment, origin or "--set")
@@ -288,7 +290,7 @@ def parse_scenario(data: dict, file: Path, text: str = "", origins: Origins | No
                    problems: list[str] | None = None) -> Scenario:
     """Validate the structure of scenario ``data`` read from ``file``; raises ScenarioError with all problems
     (or, given a ``problems`` list, appends them there and returns what could be parsed)."""
-    from fmus.build import FMU_SPECS
+    from fmus.build import FMU_SPECS, structured
 
     collect = problems is not None
     problems = problems if problems is not None else []
@@ -391,8 +393,21 @@ def parse_scenario(data: dict, file: Path, text: str = "", origins: Origins | No
             problems.append(f"{at(key + '.fmu')}: {key}.fmu must name a built-in FMU ({', '.join(FMU_SPECS)}) "
                             f"or a .fmu path, got {source!r}")
             continue
+        structure = entry_table.get("structure", {})
+        if not isinstance(structure, dict):
+            problems.append(f"{at(key + '.structure')}: {key}.structure must be a table, e.g. {{ wheels = 8 }}, "
+                            f"got {structure!r}")
+            structure = {}
+        if structure and source not in FMU_SPECS:
+            problems.append(f"{at(key + '.structure')}: {key}.structure applies to built-in FMUs (built for it); "
+                            f"{source!r} is a file, whose structure is fixed")
         if source in FMU_SPECS:
-            fmus[name] = FmuEntry(name, source, None, source, params, unconnected)
+            try:
+                structured(source, structure)
+            except ValueError as exc:
+                problems.append(f"{at(key + '.structure')}: {key}.structure: {exc}")
+                structure = {}
+            fmus[name] = FmuEntry(name, source, None, source, params, unconnected, structure)
         else:
             p = Path(source)
             p = p if p.is_absolute() else origins.base(key + ".fmu") / p

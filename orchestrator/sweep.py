@@ -278,18 +278,18 @@ def run_case(case: Case, out_dir: str | Path | None, log_extras: LogExtras | Non
 
 def _prebuild(cases: list[Case]) -> None:
     """Build every built-in FMU the cases use, once, here (workers must not rebuild concurrently)."""
-    from fmus.build import ensure_built
+    from fmus.build import ensure_built, structured
     from orchestrator.scenario import load_scenario
 
-    names = set()
+    specs = {}
     for c in cases:
         try:
             scenario = load_scenario(c.scenario, overrides=c.overrides, track=c.track, stop_time=c.stop_time)
         except Exception:  # reported by the case itself
             continue
-        names |= {e.builtin for e in scenario.fmus.values() if e.builtin}
-    if names:
-        ensure_built(sorted(names))
+        specs |= {(spec := structured(e.builtin, e.structure)).stem: spec for e in scenario.fmus.values() if e.builtin}
+    if specs:
+        ensure_built([specs[stem] for stem in sorted(specs)])
 
 
 def _failed_row(case: Case, exc: BaseException) -> dict[str, Any]:

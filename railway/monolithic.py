@@ -21,7 +21,6 @@ from types import SimpleNamespace
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from fmus.fmu_runtime import N_WHEELS
 from orchestrator.errors import ScenarioError
 from orchestrator.scenario import Scenario
 from railway.reference_blocks import Block, make_block
@@ -37,7 +36,7 @@ LOOP_TOLERANCE = 1e-7  # N (N m for moments) on the torn contact outputs
 class ReferenceSolution:
     """The contact block's connected outputs at the communication points ``times`` (s).
 
-    ``contact`` maps an output name ("Fz", "Fx", ...) to an array (steps + 1, N_WHEELS) in its unit.
+    ``contact`` maps an output name ("Fz", "Fx", ...) to an array (steps + 1, wheels) in its unit.
     """
 
     times: np.ndarray
@@ -47,7 +46,7 @@ class ReferenceSolution:
 
     @property
     def forces(self) -> np.ndarray:
-        """Normal contact forces (N), shape (steps + 1, N_WHEELS)."""
+        """Normal contact forces (N), shape (steps + 1, wheels)."""
         return self.contact["Fz"]
 
 
@@ -105,12 +104,15 @@ class MonolithicSystem:
     """
 
     def __init__(self, scenario: Scenario):
+        from fmus.build import structured, wheel_count
         from orchestrator.wiring import resolve_wiring
 
         roles = scenario_roles(scenario)
         role_of = {name: role for role, name in roles.items()}
-        self.blocks = {role: make_block(role, scenario.fmus[name].builtin, scenario.fmus[name].parameters)
+        self.blocks = {role: make_block(role, (e := scenario.fmus[name]).builtin, e.parameters,
+                                        wheel_count(structured(e.builtin, e.structure)))
                        for role, name in roles.items()}
+        self.n_wheels = self.blocks["wheel_rail"].n_wheels
         descriptions = {name: _description(self.blocks[role], fmu_parameters(scenario.fmus[name].builtin))
                         for role, name in roles.items()}
         try:
@@ -156,12 +158,12 @@ class MonolithicSystem:
     def output_of(self, role: str, name: str, Y: np.ndarray) -> np.ndarray:
         """One output of a block over the wheels: ``name`` 'Fz' gives wheel[1..N].Fz."""
         names = self.blocks[role].output_names
-        return Y[[self.offsets[role] + names.index(f"wheel[{i}].{name}") for i in range(1, N_WHEELS + 1)]]
+        return Y[[self.offsets[role] + names.index(f"wheel[{i}].{name}") for i in range(1, self.n_wheels + 1)]]
 
     def input_of(self, role: str, name: str, Y: np.ndarray) -> np.ndarray:
         """One input of a block over the wheels, as gathered from Y."""
         names = self.blocks[role].input_names
-        return self.inputs(role, Y)[[names.index(f"wheel[{i}].{name}") for i in range(1, N_WHEELS + 1)]]
+        return self.inputs(role, Y)[[names.index(f"wheel[{i}].{name}") for i in range(1, self.n_wheels + 1)]]
 
     def _states(self, y: np.ndarray) -> dict[str, np.ndarray]:
         return {role: y[a:b] for role, (a, b) in self.slices.items()}
@@ -174,7 +176,7 @@ class MonolithicSystem:
                 self._place(later, role, self.blocks[role].outputs(t + SPEED_PROBE_S, ys[role], self.inputs(role, Y)))
         speeds = {}
         for role, (wheels, g) in self.x_inputs.items():
-            v = np.zeros(N_WHEELS)
+            v = np.zeros(self.n_wheels)
             v[wheels] = (later[g] - Y[g]) / SPEED_PROBE_S
             speeds[role] = v
         return speeds

@@ -2,7 +2,7 @@
 
 A block carries its FMU's port tables and vectors in the adapter's order: ``input_names`` (with
 ``start``, the start values) and ``output_names``, port names ``body[i].name`` as in the FMU's
-modelDescription (wheel i = 1..N_WHEELS). It follows the adapters' lifecycle and calls the same
+modelDescription (wheel i = 1..n_wheels, the FMU's wheel count). It follows the adapters' lifecycle and calls the same
 model methods, on flat vectors u (inputs) and y (state):
 
 * ``initial_outputs(t, u)``: outputs before initialization (they may depend on the inputs);
@@ -25,17 +25,17 @@ from types import ModuleType
 
 import numpy as np
 
-from fmus.fmu_runtime import N_WHEELS
+from fmus.fmu_runtime import DEFAULT_WHEELS
 
 
-def wheel_ports(table, body: str = "wheel") -> list[str]:
+def wheel_ports(table, n_wheels: int, body: str = "wheel") -> list[str]:
     """Port names body[i].key of an adapter table (first column: key), key by key, wheel by wheel."""
-    return [f"{body}[{i}].{row[0]}" for row in table for i in range(1, N_WHEELS + 1)]
+    return [f"{body}[{i}].{row[0]}" for row in table for i in range(1, n_wheels + 1)]
 
 
-def wheel_starts(table, column: int = 1) -> np.ndarray:
+def wheel_starts(table, n_wheels: int, column: int = 1) -> np.ndarray:
     """Start values of an adapter input table, key by key, wheel by wheel."""
-    return np.repeat([float(row[column]) for row in table], N_WHEELS)
+    return np.repeat([float(row[column]) for row in table], n_wheels)
 
 
 class Block:
@@ -44,8 +44,10 @@ class Block:
     role = ""
     feedthrough = True
 
-    def __init__(self, input_names: list[str], start: np.ndarray, output_names: list[str], state0: np.ndarray):
+    def __init__(self, input_names: list[str], start: np.ndarray, output_names: list[str], state0: np.ndarray,
+                 n_wheels: int):
         self.input_names, self.start, self.output_names, self.state0 = input_names, start, output_names, state0
+        self.n_wheels = n_wheels
 
 
 class VehicleBlock(Block):
@@ -54,15 +56,15 @@ class VehicleBlock(Block):
     role = "vehicle"
     feedthrough = False  # outputs from the state and time alone
 
-    def __init__(self, module: ModuleType, params: dict):
+    def __init__(self, module: ModuleType, params: dict, n_wheels: int):
         from fmus.vehicle.vehicle_adapter import VehicleAdapter
 
         adapter = next(c for c in vars(module).values()
                        if isinstance(c, type) and issubclass(c, VehicleAdapter) and c is not VehicleAdapter)
-        self.model = module.make_model(params)
+        self.model = module.make_model(params, n_wheels)
         self.keys = [k for k, _ in adapter.outputs]
-        super().__init__(wheel_ports(adapter.inputs), wheel_starts(adapter.inputs), wheel_ports(adapter.outputs),
-                         self.model.state["x"].copy())
+        super().__init__(wheel_ports(adapter.inputs, n_wheels), wheel_starts(adapter.inputs, n_wheels),
+                         wheel_ports(adapter.outputs, n_wheels), self.model.state["x"].copy(), n_wheels)
 
     def outputs(self, t, y, u, speed=None):
         out = self.model.outputs(t, y)
@@ -85,7 +87,7 @@ class TrackBlock(Block):
     maps = (("x", "Fz"), ("z", "vz"))  # the vertical ports this block passes to the model, in the adapter's order
     lateral_maps = (("Fy",), ("y", "vy"))  # the lateral ports, after the vertical ones
 
-    def __init__(self, module: ModuleType, params: dict):
+    def __init__(self, module: ModuleType, params: dict, n_wheels: int):
         from fmus.track.track_adapter import INPUTS, LATERAL_INPUTS, LATERAL_OUTPUTS, OUTPUTS, TrackAdapter, \
             build_track_model, port_tables
 
@@ -99,22 +101,26 @@ class TrackBlock(Block):
         self.feedthrough = adapter.direct_feedthrough  # a quasi-static part of the deflection in the present loads
         # a track that changes its structure while stepping (a moving window) names a fixed equivalent
         reference = getattr(module, "make_reference_model", None)
-        self.model = reference(params) if reference else build_track_model(adapter, params)
+        self.model = reference(params) if reference else build_track_model(adapter, params, n_wheels)
         inputs, outputs = port_tables(adapter)
-        super().__init__(wheel_ports(inputs), wheel_starts(inputs), wheel_ports(outputs, "rail"), np.zeros(0))
+        super().__init__(wheel_ports(inputs, n_wheels), wheel_starts(inputs, n_wheels),
+                         wheel_ports(outputs, n_wheels, "rail"), np.zeros(0), n_wheels)
 
     def outputs(self, t, y, u, speed=None):
-        return np.concatenate(self.model.rail(y, u[:N_WHEELS], u[N_WHEELS:], speed))
+        n = self.n_wheels
+        return np.concatenate(self.model.rail(y, u[:n], u[n:], speed))
 
     def initial_outputs(self, t, u):
-        self.model.initialize(u[:N_WHEELS], u[N_WHEELS:])
+        n = self.n_wheels
+        self.model.initialize(u[:n], u[n:])
         self.state0 = self.model.state["x"].copy()
-        return np.concatenate(self.model.rail(self.state0, u[:N_WHEELS]))
+        return np.concatenate(self.model.rail(self.state0, u[:n]))
 
     initialize = initial_outputs
 
     def derivative(self, t, y, u):
-        return self.model.derivative(t, y, u[:N_WHEELS], u[N_WHEELS:])
+        n = self.n_wheels
+        return self.model.derivative(t, y, u[:n], u[n:])
 
 
 class ContactBlock(Block):
@@ -122,16 +128,18 @@ class ContactBlock(Block):
 
     role = "wheel_rail"
 
-    def __init__(self, module: ModuleType, params: dict):
+    def __init__(self, module: ModuleType, params: dict, n_wheels: int):
         from fmus.wheel_rail.contact_parameters import make_tangential
 
         self.module = module
-        self.normal, self.tangential = module.make_model(params), make_tangential(params)
-        names = [name for body, key, _, _ in module.INPUTS for name in wheel_ports([(key,)], body)]
-        super().__init__(names, wheel_starts(module.INPUTS, 2), wheel_ports(module.OUTPUTS), np.zeros(0))
+        self.normal, self.tangential = module.make_model(params, n_wheels), make_tangential(params)
+        names = [name for body, key, _, _ in module.INPUTS for name in wheel_ports([(key,)], n_wheels, body)]
+        super().__init__(names, wheel_starts(module.INPUTS, n_wheels, 2), wheel_ports(module.OUTPUTS, n_wheels),
+                         np.zeros(0), n_wheels)
 
     def outputs(self, t, y, u, speed=None):
-        return self.module.contact_outputs(self.normal, self.tangential, u, np.zeros(N_WHEELS) if speed is None else speed)
+        return self.module.contact_outputs(self.normal, self.tangential, u,
+                                           np.zeros(self.n_wheels) if speed is None else speed)
 
     def initial_outputs(self, t, u):
         return self.module.contact_initial_outputs(u)
@@ -146,11 +154,12 @@ class ContactBlock(Block):
 BLOCKS = {"vehicle": VehicleBlock, "track": TrackBlock, "wheel_rail": ContactBlock}
 
 
-def make_block(role: str, builtin: str, params: dict) -> Block:
-    """The block of built-in FMU ``builtin`` (role ``role``) with the scenario's parameters over the defaults."""
+def make_block(role: str, builtin: str, params: dict, n_wheels: int = DEFAULT_WHEELS) -> Block:
+    """The block of built-in FMU ``builtin`` (role ``role``, ``n_wheels`` wheels) with the scenario's parameters
+    over the defaults."""
     from fmus.build import adapter_module
     from fmus.fmu_runtime import single_threaded_blas
 
     module = adapter_module(builtin)
     with single_threaded_blas():
-        return BLOCKS[role](module, module.default_parameters() | params)
+        return BLOCKS[role](module, module.default_parameters() | params, n_wheels)

@@ -1,11 +1,11 @@
 """FMU adapter of the discretely supported Timoshenko rail (track model ``discrete_beam``)."""
 from __future__ import annotations
 
-from fmus.fmu_runtime import COMMON_PARAMETER_SPECS
+from fmus.fmu_runtime import COMMON_PARAMETER_SPECS, DEFAULT_WHEELS
 from fmus.parameters import defaults
 from fmus.track.discrete_beam_model import DiscreteBeamTrack, discrete_beam_parameter_specs
 from fmus.track.lateral_track import beam_lateral_parameter_specs, lateral_parameters
-from fmus.track.track_adapter import TrackAdapter
+from fmus.track.track_adapter import TrackAdapter, require_default_wheels
 
 FMU_NAME = "discrete_beam"
 FMU_ROLE = "track"
@@ -26,7 +26,8 @@ def default_parameters() -> dict:
     return defaults(parameter_specs())
 
 
-def make_model(params: dict) -> DiscreteBeamTrack:
+def make_model(params: dict, n_wheels: int = DEFAULT_WHEELS) -> DiscreteBeamTrack:
+    require_default_wheels(n_wheels)
     specs = discrete_beam_parameter_specs()
     return DiscreteBeamTrack({k: v for k, v in params.items() if k in specs})
 

@@ -1,10 +1,10 @@
 """FMU adapter of the discretely supported rail over a window that moves with the vehicle (``discrete_beam_window``)."""
 from __future__ import annotations
 
-from fmus.fmu_runtime import COMMON_PARAMETER_SPECS
+from fmus.fmu_runtime import COMMON_PARAMETER_SPECS, DEFAULT_WHEELS
 from fmus.parameters import defaults
 from fmus.track.discrete_beam_window_model import WindowedDiscreteBeamTrack, discrete_beam_window_parameter_specs
-from fmus.track.track_adapter import TrackAdapter
+from fmus.track.track_adapter import TrackAdapter, require_default_wheels
 
 FMU_NAME = "discrete_beam_window"
 FMU_ROLE = "track"
@@ -28,7 +28,8 @@ def _model_parameters(params: dict) -> dict:
     return {k: v for k, v in params.items() if k in specs}
 
 
-def make_model(params: dict) -> WindowedDiscreteBeamTrack:
+def make_model(params: dict, n_wheels: int = DEFAULT_WHEELS) -> WindowedDiscreteBeamTrack:
+    require_default_wheels(n_wheels)
     return WindowedDiscreteBeamTrack(_model_parameters(params))
 
 

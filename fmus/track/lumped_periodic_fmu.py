@@ -1,11 +1,11 @@
 """FMU adapter of the lumped periodic track (track model ``lumped_periodic``)."""
 from __future__ import annotations
 
-from fmus.fmu_runtime import COMMON_PARAMETER_SPECS
+from fmus.fmu_runtime import COMMON_PARAMETER_SPECS, DEFAULT_WHEELS
 from fmus.parameters import defaults
 from fmus.track.lateral_track import lateral_parameters, lumped_lateral_parameter_specs
 from fmus.track.lumped_periodic_model import LumpedPeriodicTrack, lumped_periodic_parameter_specs
-from fmus.track.track_adapter import TrackAdapter
+from fmus.track.track_adapter import TrackAdapter, require_default_wheels
 
 FMU_NAME = "lumped_periodic"
 FMU_ROLE = "track"
@@ -26,7 +26,8 @@ def default_parameters() -> dict:
     return defaults(parameter_specs())
 
 
-def make_model(params: dict) -> LumpedPeriodicTrack:
+def make_model(params: dict, n_wheels: int = DEFAULT_WHEELS) -> LumpedPeriodicTrack:
+    require_default_wheels(n_wheels)
     specs = lumped_periodic_parameter_specs()
     return LumpedPeriodicTrack({k: v for k, v in params.items() if k in specs})
 

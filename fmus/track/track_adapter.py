@@ -18,7 +18,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from fmus.fmu_runtime import N_WHEELS, RailcosimSlave
+from fmus.fmu_runtime import DEFAULT_WHEELS, RailcosimSlave
 from fmus.track.lateral_track import TrackWithLateral
 
 INPUTS = (("x", 0.0, "[m] position of wheel {i} along the track"),
@@ -38,8 +38,16 @@ def port_tables(adapter: type) -> tuple[tuple, tuple]:
     return INPUTS + LATERAL_INPUTS, OUTPUTS + LATERAL_OUTPUTS
 
 
-def build_track_model(adapter: type, params: dict):
-    """The adapter's model: its vertical TrackModel, composed with the lateral one if it has one."""
+def require_default_wheels(n_wheels: int) -> None:
+    """Until the track models take any wheel count: ValueError unless ``n_wheels`` is the default."""
+    if n_wheels != DEFAULT_WHEELS:
+        raise ValueError(f"track models serve {DEFAULT_WHEELS} wheels, not {n_wheels}")
+
+
+def build_track_model(adapter: type, params: dict, n_wheels: int = DEFAULT_WHEELS):
+    """The adapter's model for ``n_wheels`` wheels: its vertical TrackModel, composed with the lateral one if it
+    has one."""
+    require_default_wheels(n_wheels)
     vertical = adapter.model_factory(params)
     if getattr(adapter, "lateral_factory", None) is None:
         return vertical
@@ -64,26 +72,29 @@ class TrackAdapter(RailcosimSlave):
         if self.lateral_factory is not None:  # lateral outputs follow the positions and the lateral forces
             planes.append((INPUTS[:1] + LATERAL_INPUTS, LATERAL_OUTPUTS))
         for plane_inputs, plane_outputs in planes:
-            every_wheel = [f"wheel[{j}].{key}" for key, *_ in plane_inputs for j in range(1, N_WHEELS + 1)]
+            every_wheel = [f"wheel[{j}].{key}" for key, *_ in plane_inputs for j in range(1, self.n_wheels + 1)]
             self.add_wheel_outputs(plane_outputs, body="rail", initial_dependencies=lambda i, d=every_wheel: d,
                                    step_dependencies=(lambda i, d=every_wheel: d) if self.direct_feedthrough else None)
 
     def build_model(self):
-        return build_track_model(type(self), self.params)
+        return build_track_model(type(self), self.params, self.n_wheels)
 
     def _outputs(self) -> np.ndarray:
-        return np.concatenate(self.model.rail(self.model.state["x"], self.u[:N_WHEELS]))
+        return np.concatenate(self.model.rail(self.model.state["x"], self.u[:self.n_wheels]))
 
     def initial_outputs(self, u):
-        self.model.initialize(u[:N_WHEELS], u[N_WHEELS:])
+        n = self.n_wheels
+        self.model.initialize(u[:n], u[n:])
         return self._outputs()
 
     def initialize(self, u):
         return self.initial_outputs(u)
 
     def current_outputs(self, u):
-        return np.concatenate(self.model.rail(self.model.state["x"], u[:N_WHEELS], u[N_WHEELS:]))
+        n = self.n_wheels
+        return np.concatenate(self.model.rail(self.model.state["x"], u[:n], u[n:]))
 
     def advance(self, t, h, u_start, u_end):
-        self.model.advance(t, h, u_start[:N_WHEELS], u_end[:N_WHEELS], u_start[N_WHEELS:], u_end[N_WHEELS:])
+        n = self.n_wheels
+        self.model.advance(t, h, u_start[:n], u_end[:n], u_start[n:], u_end[n:])
         return self._outputs()

@@ -1,9 +1,9 @@
 """FMU adapter of the rail on a continuous Winkler foundation (track model ``winkler``)."""
 from __future__ import annotations
 
-from fmus.fmu_runtime import COMMON_PARAMETER_SPECS
+from fmus.fmu_runtime import COMMON_PARAMETER_SPECS, DEFAULT_WHEELS
 from fmus.parameters import defaults
-from fmus.track.track_adapter import TrackAdapter
+from fmus.track.track_adapter import TrackAdapter, require_default_wheels
 from fmus.track.winkler_model import WinklerTrack, winkler_parameter_specs
 
 FMU_NAME = "winkler"
@@ -20,7 +20,8 @@ def default_parameters() -> dict:
     return defaults(parameter_specs())
 
 
-def make_model(params: dict) -> WinklerTrack:
+def make_model(params: dict, n_wheels: int = DEFAULT_WHEELS) -> WinklerTrack:
+    require_default_wheels(n_wheels)
     specs = winkler_parameter_specs()
     return WinklerTrack({k: v for k, v in params.items() if k in specs})
 

@@ -8,10 +8,12 @@ the creepage kinematics ``.vx_slip``, ``.vy``, ``.omega_z``, ``.V``. Parameters:
 """
 from __future__ import annotations
 
-from fmus.fmu_runtime import COMMON_PARAMETER_SPECS
+from fmus.fmu_runtime import COMMON_PARAMETER_SPECS, DEFAULT_WHEELS
 from fmus.parameters import defaults
 from fmus.vehicle.flexible_bogie_model import FlexibleBogie, flexible_bogie_parameter_specs, resolve_parameters
-from fmus.vehicle.vehicle_adapter import CONTRACT_OUTPUTS, NORMAL_FORCE_INPUT, VehicleAdapter
+from fmus.vehicle.vehicle_adapter import (
+    CONTRACT_OUTPUTS, NORMAL_FORCE_INPUT, VehicleAdapter, bogie_wheel_count_problem, require_wheel_count,
+)
 
 INPUTS = (NORMAL_FORCE_INPUT,
           ("Fx", 0.0, "[N] longitudinal tangential force of the rail on wheel {i}, along the direction of travel"),
@@ -37,7 +39,11 @@ def default_parameters() -> dict:
     return defaults(parameter_specs())
 
 
-def make_model(params: dict) -> FlexibleBogie:
+wheel_count_problem = bogie_wheel_count_problem
+
+
+def make_model(params: dict, n_wheels: int = DEFAULT_WHEELS) -> FlexibleBogie:
+    require_wheel_count(wheel_count_problem, n_wheels)
     specs = flexible_bogie_parameter_specs()
     return FlexibleBogie(resolve_parameters({k: v for k, v in params.items() if k in specs}))
 

@@ -1,10 +1,10 @@
 """FMU adapter of the rigid freight bogie (vehicle model ``rigid_bogie``): normal forces in, contract kinematics out."""
 from __future__ import annotations
 
-from fmus.fmu_runtime import COMMON_PARAMETER_SPECS
+from fmus.fmu_runtime import COMMON_PARAMETER_SPECS, DEFAULT_WHEELS
 from fmus.parameters import defaults
 from fmus.vehicle.rigid_bogie_model import RigidBogie, rigid_bogie_parameter_specs
-from fmus.vehicle.vehicle_adapter import VehicleAdapter
+from fmus.vehicle.vehicle_adapter import VehicleAdapter, bogie_wheel_count_problem, require_wheel_count
 
 FMU_NAME = "rigid_bogie"
 FMU_ROLE = "vehicle"
@@ -20,7 +20,11 @@ def default_parameters() -> dict:
     return defaults(parameter_specs())
 
 
-def make_model(params: dict) -> RigidBogie:
+wheel_count_problem = bogie_wheel_count_problem
+
+
+def make_model(params: dict, n_wheels: int = DEFAULT_WHEELS) -> RigidBogie:
+    require_wheel_count(wheel_count_problem, n_wheels)
     specs = rigid_bogie_parameter_specs()
     return RigidBogie({k: v for k, v in params.items() if k in specs})
 

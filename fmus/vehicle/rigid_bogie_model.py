@@ -22,7 +22,7 @@ from fmus.lti_integrator import FirstOrderHoldIntegrator
 from fmus.parameters import ParameterSpec, defaults, non_negative, positive, real, require_valid
 
 GRAVITY_M_PER_S2 = 9.81
-N_WHEELS = 4
+BOGIE_WHEELS = 4  # the model's wheels, numbered as the interface contract's
 
 
 def rigid_bogie_parameter_specs() -> dict[str, ParameterSpec]:
@@ -122,8 +122,8 @@ def rigid_bogie_system(p: dict[str, float]) -> LinearMechanicalSystem:
         d = frame_point(0.0, side * p["secondary_half_spacing_m"])
         _add_element(K, d, p["secondary_stiffness_N_per_m"])
         _add_element(C, d, p["secondary_damping_N_s_per_m"])
-    W = np.zeros((N_WHEELS, n))
-    for i in range(N_WHEELS):
+    W = np.zeros((BOGIE_WHEELS, n))
+    for i in range(BOGIE_WHEELS):
         side = 1.0 if i % 2 == 0 else -1.0
         W[i] = wheelset_point(i // 2, side * p["contact_half_gauge_m"])
     return LinearMechanicalSystem(M, C, K, W)
@@ -132,7 +132,7 @@ def rigid_bogie_system(p: dict[str, float]) -> LinearMechanicalSystem:
 def car_body_load_per_side(p: dict[str, float]) -> float:
     """Static force (N) each secondary suspension carries so that every wheel carries its static load."""
     bogie_weight = GRAVITY_M_PER_S2 * (p["frame_mass_kg"] + 2 * p["wheelset_mass_kg"])
-    load = 0.5 * (N_WHEELS * p["static_wheel_load_N"] - bogie_weight)
+    load = 0.5 * (BOGIE_WHEELS * p["static_wheel_load_N"] - bogie_weight)
     if load <= 0:
         raise ValueError("static_wheel_load_N is smaller than the bogie's own weight per wheel: the car body would pull the bogie up")
     return load
@@ -150,7 +150,7 @@ class RigidBogie:
         # contact forces push the wheels up (negative z): generalised force -W^T (F - F_static)
         self.A, self.B = A, -B
         self.integrator = FirstOrderHoldIntegrator(self.A, self.B)
-        self.F_static = np.full(N_WHEELS, params["static_wheel_load_N"])
+        self.F_static = np.full(BOGIE_WHEELS, params["static_wheel_load_N"])
         self.wheel_offsets = np.array([0.0, 0.0, -params["wheelbase_m"], -params["wheelbase_m"]])
         self.state = {"x": np.zeros(2 * self.system.M.shape[0])}
 

@@ -2,7 +2,7 @@
 
 A concrete adapter sets ``inputs`` (rows key, start, description with {i}: wheel[i].key inputs, in
 the order the model's ``advance`` takes them), ``outputs`` (rows key, description: keys of the
-model's ``outputs`` dict), ``model_factory`` (parameters -> VehicleModel), ``model_parameter_specs``
+model's ``outputs`` dict), ``model_factory`` (parameters, wheel count -> VehicleModel), ``model_parameter_specs``
 (-> dict of fmus.parameters.ParameterSpec) and its FMI description. The model starts at state 0, its static equilibrium.
 """
 from __future__ import annotations
@@ -11,7 +11,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from fmus.fmu_runtime import RailcosimSlave
+from fmus.fmu_runtime import DEFAULT_WHEELS, RailcosimSlave
 
 CONTRACT_OUTPUTS = (("x", "[m] position of wheel {i} along the track"),
                     ("z", "[m] height of wheel {i}'s contact point from static equilibrium, positive downward"),
@@ -21,12 +21,24 @@ NORMAL_FORCE_INPUT = ("Fz", 115e3, "[N] normal contact force on wheel {i}, compr
                       1e5)
 
 
+def bogie_wheel_count_problem(n_wheels: int) -> str | None:
+    """Why a single bogie cannot have ``n_wheels`` wheels (None for its 4)."""
+    return None if n_wheels == DEFAULT_WHEELS else f"a bogie has {DEFAULT_WHEELS} wheels, not {n_wheels}"
+
+
+def require_wheel_count(problem: Callable[[int], str | None], n_wheels: int) -> None:
+    """Raise ValueError with the problem's text if a model cannot have ``n_wheels`` wheels."""
+    text = problem(n_wheels)
+    if text is not None:
+        raise ValueError(text)
+
+
 class VehicleAdapter(RailcosimSlave):
     """Vehicle ports over any VehicleModel (fmus.model_protocols)."""
 
     inputs: tuple = (NORMAL_FORCE_INPUT,)
     outputs: tuple = CONTRACT_OUTPUTS
-    model_factory: Callable[[dict], object]
+    model_factory: Callable[[dict, int], object]
     model_parameter_specs: Callable[[], dict]
 
     def __init__(self, **kwargs):
@@ -37,7 +49,7 @@ class VehicleAdapter(RailcosimSlave):
         self.add_wheel_outputs(self.outputs)  # states and parameters only: no direct feedthrough
 
     def build_model(self):
-        return self.model_factory(self.params)
+        return self.model_factory(self.params, self.n_wheels)
 
     def _outputs(self) -> np.ndarray:
         out = self.model.outputs(self.time, self.model.state["x"])

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from contact_model.hertz import HertzGeometry
 from contact_model.irregularity import Irregularity, cosine_dip, dipped_joint, no_irregularity, profile_from_file
-from contact_model.normal_contact import NORMAL_MODELS, WheelRailNormalContact
+from contact_model.normal_contact import DEFAULT_WHEELS, NORMAL_MODELS, WheelRailNormalContact
 from contact_model.tangential_contact import CREEP_LAWS, TangentialContact
 from fmus.parameters import ParameterSpec, choice, defaults, non_negative, positive, real
 
@@ -88,11 +88,11 @@ def _geometry(params: dict) -> HertzGeometry:
                          nu_wheel=float(params["nu"]), nu_rail=float(params["nu"]))
 
 
-def make_model(params: dict) -> WheelRailNormalContact:
-    """The normal contact of four wheels (normal_model: hertz | hertz_filtered | winkler_strip)."""
+def make_model(params: dict, n_wheels: int = DEFAULT_WHEELS) -> WheelRailNormalContact:
+    """The normal contact of ``n_wheels`` wheels (normal_model: hertz | hertz_filtered | winkler_strip)."""
     return WheelRailNormalContact(_geometry(params), irregularity_from_parameters(params, "right"),
                                   irregularity_from_parameters(params, "left"), model=str(params["normal_model"]),
-                                  damping=float(params["contact_damping_N_s_per_m"]))
+                                  damping=float(params["contact_damping_N_s_per_m"]), n_wheels=n_wheels)
 
 
 def make_tangential(params: dict) -> TangentialContact:

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from contact_model.normal_contact import N_WHEELS
 from fmus.fmu_runtime import COMMON_PARAMETER_SPECS, RailcosimSlave
 from fmus.parameters import defaults
 from fmus.wheel_rail.contact_parameters import (
@@ -55,7 +54,8 @@ def default_parameters() -> dict:
 
 def split_inputs(u: np.ndarray) -> list[np.ndarray]:
     """The inputs u (INPUTS order, wheel by wheel) as one array per INPUTS row."""
-    return [u[k * N_WHEELS:(k + 1) * N_WHEELS] for k in range(len(INPUTS))]
+    n = len(u) // len(INPUTS)
+    return [u[k * n:(k + 1) * n] for k in range(len(INPUTS))]
 
 
 def contact_outputs(normal, tangential, u: np.ndarray, speed: np.ndarray) -> np.ndarray:
@@ -73,8 +73,9 @@ def contact_outputs(normal, tangential, u: np.ndarray, speed: np.ndarray) -> np.
 
 def contact_initial_outputs(u: np.ndarray) -> np.ndarray:
     """Outputs before initialization: the wheels rest with their static loads, everything else 0."""
-    out = np.zeros(len(OUTPUTS) * N_WHEELS)
-    out[:N_WHEELS] = split_inputs(u)[5]
+    static = split_inputs(u)[5]
+    out = np.zeros(len(OUTPUTS) * len(static))
+    out[:len(static)] = static
     return out
 
 
@@ -82,11 +83,11 @@ def initialize_contact(normal, tangential, u: np.ndarray) -> np.ndarray:
     """Fix the contact closures for the static loads at the present inputs; the outputs at rest."""
     zw, _, zr, _, x, F_static = split_inputs(u)[:6]
     normal.initialize(zw, zr, x, F_static)
-    return contact_outputs(normal, tangential, u, np.zeros(N_WHEELS))
+    return contact_outputs(normal, tangential, u, np.zeros(normal.n_wheels))
 
 
 class WheelRailInterface(RailcosimSlave):
-    """Normal and tangential contact of four wheels on two rails, each rail with its own irregularity."""
+    """Normal and tangential contact of n_wheels wheels on two rails, each rail with its own irregularity."""
 
     description = "railcosim wheel_rail hertz: normal contact (hertz|hertz_filtered|winkler_strip), creep forces, irregularities"
 
@@ -105,14 +106,14 @@ class WheelRailInterface(RailcosimSlave):
 
     def build_model(self):
         self.tangential = make_tangential(self.params)  # stateless: not part of the FMU state
-        return make_model(self.params)
+        return make_model(self.params, self.n_wheels)
 
     def initial_outputs(self, u):
         return contact_initial_outputs(u)
 
     def initialize(self, u):
         out = initialize_contact(self.model, self.tangential, u)
-        self.model.state["speed"] = np.zeros(N_WHEELS)  # wheel speeds (m/s) estimated over the last step
+        self.model.state["speed"] = np.zeros(self.n_wheels)  # wheel speeds (m/s) estimated over the last step
         return out
 
     def current_outputs(self, u):
