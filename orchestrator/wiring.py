@@ -67,6 +67,14 @@ def _expand(pattern: str, names: list[str]) -> dict[str, str]:
     return {m.group(1): n for n in names if (m := regex.match(n))}
 
 
+def _indices(names: dict[str, str]) -> str:
+    """'[1..8]' for the indices of an expanded [*] pattern that run 1..n, else their sorted list."""
+    keys = sorted(names, key=lambda k: (len(k), k))
+    if keys and keys == [str(i) for i in range(1, len(keys) + 1)]:
+        return f"[1..{len(keys)}]"
+    return "[" + ", ".join(keys) + "]"
+
+
 def _problem_unknown(where: str, ref: str, inst: str, var: str, names) -> str:
     close = difflib.get_close_matches(var, list(names), n=3)
     hint = f"; close: {', '.join(close)}" if close else ""
@@ -134,7 +142,8 @@ def resolve_wiring(scenario: Scenario, model_descriptions: dict) -> Wiring:
             problems.append(f"{where}: {label}: no variable of '{dst_inst}' matches {dst_pat}")
             continue
         if set(src_names) != set(dst_names):
-            problems.append(f"{where}: {label}: the [*] indices differ ({sorted(src_names)} vs {sorted(dst_names)})")
+            problems.append(f"{where}: {label}: the [*] indices differ: {src_inst} has {_indices(src_names)}, "
+                            f"{dst_inst} has {_indices(dst_names)} (FMUs built for different counts?)")
             continue
         for idx in sorted(src_names):
             s, d = src_names[idx], dst_names[idx]
