@@ -1,6 +1,6 @@
 """Discretely supported Timoshenko rail (track model ``discrete_beam``), by modal superposition.
 
-Each rail (right: wheels 1, 3; left: wheels 2, 4; same parameters, independent) is a UIC60
+Each rail (right: the odd wheels 1, 3, ...; left: the even ones; same parameters, independent) is a UIC60
 Timoshenko beam (reference sheet section 2: EI 6.38e6 N m^2, kGA 2.5e8 N, m' 60.2 kg/m,
 rho I 0.2385 kg m) meshed with exact static Timoshenko elements, 8 per bay (the FE pinned-pinned
 frequency converges at second order: 1.0 % high with 4, 0.25 % with 8), on rail seats every l_s = 0.6 m:
@@ -19,7 +19,9 @@ Track ends. The rail is finite: ``n_bays`` bays from ``track_start_x_m`` (snappe
 grid x = first_sleeper_x_m + n l_s), free ends over the end sleepers. Defaults: 60 bays from -9 m to
 27 m: the vehicle of the default scenario (wheels at 0 and -1.8 m) keeps at least 7 m (11 bays) of
 rail beyond its outermost wheel for 20 m of travel (longer runs: ``discrete_beam_window``, the same
-rail over a window that moves with the vehicle). Chosen over absorbing ends, which measured unnecessary: the pad and ballast dashpots absorb the waves radiated by the wheels within a
+rail over a window that moves with the vehicle). A wheel off the rail at ``initialize`` is refused with the
+track_start_x_m and n_bays that would hold it (``rail_extent_problem``); longer vehicles (an 8-wheel wagon
+spreads its wheels over 16 m) need a longer rail than the default. Chosen over absorbing ends, which measured unnecessary: the pad and ballast dashpots absorb the waves radiated by the wheels within a
 few metres. Measured: the point receptance at the outermost wheel positions of 20 m of travel
 (x = -1.8 m and 20 m) is within 0.3 % of a 100-bay rail's up to 900 Hz (5 % at the lightly damped
 pinned-pinned band edge); the rail displacement under each wheel over 20 m of travel with force
@@ -35,13 +37,18 @@ import numpy as np
 
 from fmus.parameters import ParameterSpec, count, defaults, flag, non_negative, positive, real, require_valid
 from fmus.track.modal_beam_model import (
-    N_WHEELS, BeamMesh, BeamSection, ModalBeamTrack, modal_numerics_parameter_specs, rail_parameter_specs,
-    sponge_profile,
+    BeamMesh, BeamSection, ModalBeamTrack, modal_numerics_parameter_specs, rail_parameter_specs, sponge_profile,
 )
 from fmus.track.uniform_support import uniform_support_matrices
+from fmus.track.wheels import DEFAULT_WHEELS
 
-__all__ = ["N_WHEELS", "DiscreteBeamTrack", "discrete_beam_parameter_specs", "discrete_beam_parameters",
-           "pinned_pinned_frequency"]
+__all__ = ["DiscreteBeamTrack", "discrete_beam_parameter_specs", "discrete_beam_parameters",
+           "pinned_pinned_frequency", "rail_extent_problem"]
+
+#: rail the defaults keep beyond the outermost wheel at the ends of their 20 m of travel (m), as advised
+ADVISED_END_MARGIN_M = 7.0
+
+
 def discrete_beam_parameter_specs() -> dict[str, ParameterSpec]:
     """The discrete_beam track's parameters with their defaults; sources in the module docstring."""
     return rail_parameter_specs() | {
@@ -83,10 +90,36 @@ def pinned_pinned_frequency(EI: float, kGA: float, rhoA: float, rhoI: float, spa
     return math.sqrt(w2) / (2 * math.pi)
 
 
-class DiscreteBeamTrack(ModalBeamTrack):
-    """Two discretely supported Timoshenko rails reduced to their modes below the cut-off."""
+def rail_extent_problem(x: np.ndarray, x_start: float, n_bays: int, spacing: float, first_sleeper: float) -> str | None:
+    """Why a fixed rail of ``n_bays`` bays from the sleeper at ``x_start`` does not hold every wheel position x (m),
+    with the track_start_x_m and n_bays that would (and those keeping ADVISED_END_MARGIN_M beyond the
+    outermost wheels); None if it holds them."""
+    x = np.asarray(x, float)
+    end = x_start + n_bays * spacing
+    tol = 1e-9 * spacing
+    outside = (x < x_start - tol) | (x > end + tol)
+    if not outside.any():
+        return None
 
-    def __init__(self, params: dict[str, float]):
+    def extent(lo: float, hi: float) -> tuple[float, int]:
+        start = first_sleeper + math.floor((lo - first_sleeper) / spacing + 1e-9) * spacing
+        return start, math.ceil((hi - start) / spacing - 1e-9)
+
+    start, bays = extent(min(x_start, x.min()), max(end, x.max()))
+    start7, bays7 = extent(x.min() - ADVISED_END_MARGIN_M, x.max() + ADVISED_END_MARGIN_M)
+    wheels = ", ".join(f"{i + 1} at {x[i]:g} m" for i in np.flatnonzero(outside))
+    return (f"wheel(s) {wheels} outside the modelled rail [{x_start:g}, {end:g}] m: holding every wheel needs "
+            f"track_start_x_m <= {start:g} and n_bays >= {bays} (track_start_x_m = {start7:g} and n_bays = {bays7} "
+            f"keep the {ADVISED_END_MARGIN_M:g} m of rail beyond the outermost wheels that the defaults keep)")
+
+
+class DiscreteBeamTrack(ModalBeamTrack):
+    """Two discretely supported Timoshenko rails reduced to their modes below the cut-off, loaded by
+    ``n_wheels`` wheels (odd: right rail, even: left)."""
+
+    model_name = "discrete_beam"
+
+    def __init__(self, params: dict[str, float], n_wheels: int = DEFAULT_WHEELS):
         p = {**discrete_beam_parameters(), **params}
         require_valid(p, discrete_beam_parameter_specs(), "discrete_beam")
         self.p = p
@@ -125,7 +158,15 @@ class DiscreteBeamTrack(ModalBeamTrack):
             C[q, q] += cb
             M[q, q] += ms
         self.sleeper_x = x_start + ls * np.arange(n_sl)
-        super().__init__(mesh, K, M, C, float(p["cutoff_frequency_Hz"]), static_correction=p["static_correction"])
+        super().__init__(mesh, K, M, C, float(p["cutoff_frequency_Hz"]), static_correction=p["static_correction"],
+                         n_wheels=n_wheels)
+
+    def check_domain(self, x: np.ndarray) -> None:
+        """ValueError naming track_start_x_m and n_bays, with the values needed, unless the rail holds every wheel."""
+        problem = rail_extent_problem(x, self.mesh.x_start, int(self.p["n_bays"]), self.sleeper_spacing,
+                                      float(self.p["first_sleeper_x_m"]))
+        if problem:
+            raise ValueError(f"{self.model_name}: {problem}")
 
     @property
     def sleeper_spacing(self) -> float:

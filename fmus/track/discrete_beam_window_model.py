@@ -25,6 +25,13 @@ exactly at rest), the free ends of the window (they stay at the same distance fr
 within one bay), and the part of the relabelled state outside the retained modes (the projection
 drops it; 2e-5 to 3.4e-5 of the static deflection under the wheels for the static field).
 
+Wheels. ``n_wheels`` wheels (odd: right rail, even: left), all those of a rail superposed on it. The window
+must hold them while it follows them: with the mean wheel position up to a bay off its centre before a shift,
+and a step's travel, ``n_bays`` >= 2 max|x_i - mean x| / l_s + 3 (``window_bays_needed``; 6 for a bogie, 30
+for an 8-wheel wagon with its wheels over 16 m, 63 for two wagons over 36 m); ``initialize`` refuses a
+window shorter than that, naming n_bays and the value needed (the default 40 bays are for one bogie or one
+wagon). The window leaves (n_bays l_s - spread) / 2 - l_s of rail beyond the outermost wheels at the least.
+
 The state (engine state plus the window's position, ``state['window']``, in bays from the sleeper
 at ``first_sleeper_x_m``) is complete: rollback is bit-identical. Positions inside the engine's
 state are the window's local ones.
@@ -37,10 +44,10 @@ import numpy as np
 
 from fmus.parameters import ParameterSpec, count, defaults, flag, require_valid
 from fmus.track.discrete_beam_model import DiscreteBeamTrack, discrete_beam_parameter_specs
-from fmus.track.modal_beam_model import N_WHEELS
+from fmus.track.wheels import DEFAULT_WHEELS, require_wheel_arrays
 
-__all__ = ["N_WHEELS", "WindowedDiscreteBeamTrack", "discrete_beam_window_parameter_specs",
-           "discrete_beam_window_parameters"]
+__all__ = ["WindowedDiscreteBeamTrack", "discrete_beam_window_parameter_specs", "discrete_beam_window_parameters",
+           "window_bays_needed"]
 
 #: the fixed rail's extent, which the window replaces
 _FIXED_EXTENT = ("track_start_x_m", "n_bays")
@@ -60,14 +67,24 @@ def discrete_beam_window_parameters() -> dict[str, float | int | bool]:
     return defaults(discrete_beam_window_parameter_specs())
 
 
+def window_bays_needed(x: np.ndarray, spacing: float) -> int:
+    """Fewest bays of a window that holds wheels at positions x (m) while it follows them: centred on the
+    mean wheel position, which may drift up to a bay (spacing, m) from its centre before the window moves,
+    plus half a bay for the travel of a step."""
+    x = np.asarray(x, float)
+    return math.ceil(2 * float(np.max(np.abs(x - np.mean(x)))) / spacing + 3 - 1e-9)
+
+
 class WindowedDiscreteBeamTrack:
     """Two discretely supported Timoshenko rails, modelled over a window of bays that follows the wheels.
 
-    TrackModel protocol (fmus.model_protocols) in track coordinates x (m); the engine
-    (``self.beam``, a DiscreteBeamTrack in the window's local coordinates) does the dynamics.
+    TrackModel protocol (fmus.model_protocols) in track coordinates x (m) for ``n_wheels`` wheels; the
+    engine (``self.beam``, a DiscreteBeamTrack in the window's local coordinates) does the dynamics.
     """
 
-    def __init__(self, params: dict):
+    model_name = "discrete_beam_window"
+
+    def __init__(self, params: dict, n_wheels: int = DEFAULT_WHEELS):
         p = {**discrete_beam_window_parameters(), **params}
         require_valid(p, discrete_beam_window_parameter_specs(), "discrete_beam_window")
         self.p = p
@@ -75,7 +92,8 @@ class WindowedDiscreteBeamTrack:
         self.n_bays = int(p["n_bays"])
         beam_keys = discrete_beam_parameter_specs()
         local = {k: v for k, v in p.items() if k in beam_keys} | {"track_start_x_m": p["first_sleeper_x_m"]}
-        self.beam = DiscreteBeamTrack(local)
+        self.beam = DiscreteBeamTrack(local, n_wheels)
+        self.n_wheels = self.beam.n_wheels
         self.moves = bool(p["window_moves"])
         self._local_centre = self.beam.mesh.x_start + 0.5 * self.n_bays * self.spacing
         self.shift_matrices = self._shift_matrices() if self.moves else {}
@@ -149,8 +167,15 @@ class WindowedDiscreteBeamTrack:
         return np.asarray(x, float) - self.offset
 
     def initialize(self, x: np.ndarray, F: np.ndarray) -> None:
-        """Window centred on the wheels (sleeper grid), static equilibrium under loads F at positions x."""
+        """Window centred on the wheels (sleeper grid), static equilibrium under loads F at positions x; ValueError
+        naming n_bays and the value needed if the window cannot hold the wheels (window_bays_needed)."""
         x = np.asarray(x, float)
+        require_wheel_arrays(self.model_name, self.n_wheels, x=x, F=np.asarray(F))
+        needed = window_bays_needed(x, self.spacing)
+        if self.n_bays < needed:
+            raise ValueError(f"{self.model_name}: the wheels spread over {np.ptp(x):g} m (from {x.min():g} to "
+                             f"{x.max():g} m) need a window of n_bays >= {needed} (it follows the mean wheel position "
+                             f"and moves once that is a bay off its centre); n_bays is {self.n_bays}")
         d = (float(np.mean(x)) - self._local_centre) / self.spacing
         window = np.array([math.floor(d + 0.5)], dtype=np.int64)
         self.beam.state["window"] = window

@@ -36,7 +36,6 @@ import numpy as np
 
 from fmus.parameters import ParameterSpec, non_negative, positive
 
-N_WHEELS = 4
 # the per-rail-seat lateral set (module docstring)
 RAIL_EI_Z = 2.1e11 * 513e-8
 RAIL_KGA_Z = 0.5 * 8.1e10 * 76.7e-4
@@ -45,8 +44,6 @@ SEAT = {"pad_stiffness_N_per_m": 40e6, "pad_damping_N_s_per_m": 50e3, "sleeper_m
         "ballast_stiffness_N_per_m": 50e6, "ballast_damping_N_s_per_m": 60e3}
 LUMPED_STIFFNESS_VARIATION = 0.0430  # discrete_beam lateral: mid-span static stiffness 4.30 % below over a sleeper
 PREFIX = "lateral."
-_AT_REST = np.zeros(N_WHEELS)  # the lateral outputs of an idle lateral plane (concatenated, never written)
-_AT_REST.flags.writeable = False
 
 
 def _support_specs(scale: float) -> dict[str, ParameterSpec]:
@@ -109,14 +106,21 @@ def lateral_parameters(params: dict, specs: dict[str, ParameterSpec]) -> dict:
 class TrackWithLateral:
     """A vertical track model and its lateral twin side by side: the TrackModel protocol over both planes.
 
-    Loads ``F`` are the track's inputs after the positions, [Fz (4), Fy (4)] (N): Fz pushes the rail
-    down, the rail carries -Fy laterally. ``rail`` returns (z, vz, y, vy) under each wheel.
-    ``state['x']`` is the vertical state followed by the lateral one; the models' other state entries
-    are kept under 'vertical.' and 'lateral.' (complete for rollback).
+    Loads ``F`` are the track's inputs after the positions, [Fz (n), Fy (n)] (N) for the models' n wheels
+    (``n_wheels``, the same in both planes): Fz pushes the rail down, the rail carries -Fy laterally.
+    ``rail`` returns (z, vz, y, vy) under each wheel. ``state['x']`` is the vertical state followed by the
+    lateral one; the models' other state entries are kept under 'vertical.' and 'lateral.' (complete for
+    rollback).
     """
 
     def __init__(self, vertical, lateral):
+        if vertical.n_wheels != lateral.n_wheels:
+            raise ValueError(f"the vertical and the lateral track models must have the same wheels, got "
+                             f"{vertical.n_wheels} and {lateral.n_wheels}")
         self.vertical, self.lateral = vertical, lateral
+        self.n_wheels = vertical.n_wheels
+        self._at_rest = np.zeros(self.n_wheels)  # the lateral outputs of an idle lateral plane (concatenated, never written)
+        self._at_rest.flags.writeable = False
         self.n_vertical = vertical.state["x"].size
         self._state = None  # the combined view, built when asked for after a change (read-only for callers)
 
@@ -149,30 +153,31 @@ class TrackWithLateral:
     def initialize(self, x: np.ndarray, F: np.ndarray) -> None:
         """Static equilibrium in both planes under the loads [Fz, Fy] at wheel positions x."""
         F = np.asarray(F, float)
-        self.vertical.initialize(x, F[:N_WHEELS])
-        self.lateral.initialize(x, -F[N_WHEELS:])
+        self.vertical.initialize(x, F[:self.n_wheels])
+        self.lateral.initialize(x, -F[self.n_wheels:])
         self._state = None
 
     def rail(self, y: np.ndarray, x: np.ndarray, F: np.ndarray | None = None,
              v: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(z, vz, y, vy) under each wheel for state y; loads F as in initialize (None: the models' last)."""
         n = self.n_vertical
-        z, vz = self.vertical.rail(y[:n], x, None if F is None else F[:N_WHEELS], v)
-        Fy = None if F is None else F[N_WHEELS:]
+        z, vz = self.vertical.rail(y[:n], x, None if F is None else F[:self.n_wheels], v)
+        Fy = None if F is None else F[self.n_wheels:]
         if self._idle(y[n:], Fy):
-            return z, vz, _AT_REST, _AT_REST
+            return z, vz, self._at_rest, self._at_rest
         return (z, vz, *self.lateral.rail(y[n:], x, None if Fy is None else -Fy, v))
 
     def derivative(self, t: float, y: np.ndarray, x: np.ndarray, F: np.ndarray) -> np.ndarray:
         n = self.n_vertical
-        Fy = F[N_WHEELS:]
+        Fy = F[self.n_wheels:]
         lateral = np.zeros(y.size - n) if self._idle(y[n:], Fy) else self.lateral.derivative(t, y[n:], x, -Fy)
-        return np.concatenate([self.vertical.derivative(t, y[:n], x, F[:N_WHEELS]), lateral])
+        return np.concatenate([self.vertical.derivative(t, y[:n], x, F[:self.n_wheels]), lateral])
 
     def advance(self, t: float, h: float, x0: np.ndarray, x1: np.ndarray, F0: np.ndarray, F1: np.ndarray) -> None:
         """Advance both planes by h (s), positions and loads linear across the step."""
-        self.vertical.advance(t, h, x0, x1, F0[:N_WHEELS], F1[:N_WHEELS])
-        Fy0, Fy1 = F0[N_WHEELS:], F1[N_WHEELS:]
+        n = self.n_wheels
+        self.vertical.advance(t, h, x0, x1, F0[:n], F1[:n])
+        Fy0, Fy1 = F0[n:], F1[n:]
         if Fy0.any() or Fy1.any() or self.lateral.state["x"].any():
             self.lateral.advance(t, h, x0, x1, -Fy0, -Fy1)
         self._state = None

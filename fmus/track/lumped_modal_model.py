@@ -42,8 +42,8 @@ from pathlib import Path
 import numpy as np
 
 from fmus.parameters import ParameterSpec, defaults, flag, real, require_valid
+from fmus.track.wheels import DEFAULT_WHEELS, require_wheel_arrays, wheel_count
 
-N_WHEELS = 4
 FIT_TABLE = "lumped_modal"  # the TOML table of a parameter set file
 
 
@@ -199,20 +199,21 @@ def step_coefficients(lam: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray
 
 
 class LumpedModalTrack:
-    """Four independent position-dependent modal models, one under each wheel.
+    """Independent position-dependent modal models, one under each of ``n_wheels`` wheels.
 
-    ``state['x']`` is flat (4 * 2n,): per wheel the real and the imaginary parts of the complex modal
+    ``state['x']`` is flat (n_wheels * 2n,): per wheel the real and the imaginary parts of the complex modal
     coordinates s_j (s_j' = p_j s_j + psi_j(xi) F, z = 2 Re sum_j psi_j(xi) s_j + d(xi) F); ``state['s']``
-    holds the same as a complex (4, n) array (what the steps use; ``rail`` reads it when given
+    holds the same as a complex (n_wheels, n) array (what the steps use; ``rail`` reads it when given
     state['x'] itself). The other entries are the last loads and positions (both ends of the last step),
     step length and speeds, for the rate, and ``affine``: the end-of-step outputs as affine functions of
     the present loads (computed once per step; the coupling iterations then evaluate them for new loads).
     """
 
-    def __init__(self, params: dict):
+    def __init__(self, params: dict, n_wheels: int = DEFAULT_WHEELS):
         p = {**lumped_modal_parameters(), **params}
         require_valid(p, lumped_modal_parameter_specs(), "lumped_modal")
         self.p = p
+        self.n_wheels = wheel_count(n_wheels, "lumped_modal")
         self.fitted = load_table(str(p["fit_file"]))
         self.table = self.fitted if p["sleeper_passing"] else self.fitted.bay_averaged()
         self.sleeper_spacing = self.table.sleeper_spacing_m
@@ -222,7 +223,7 @@ class LumpedModalTrack:
         self._coef = readout_polynomials(self.table)  # (K - 1, 4, 2n + 1)
         self._readout_cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
         self._steps: dict[float, tuple] = {}
-        self.state = self._rest_state(np.zeros(N_WHEELS), np.zeros(N_WHEELS))
+        self.state = self._rest_state(np.zeros(self.n_wheels), np.zeros(self.n_wheels))
 
     # ----------------------------------------------------------------- position dependence
     def readout(self, x) -> tuple[np.ndarray, np.ndarray]:
@@ -267,12 +268,13 @@ class LumpedModalTrack:
 
     # ----------------------------------------------------------------- TrackModel protocol
     def _rest_state(self, x: np.ndarray, F: np.ndarray) -> dict:
-        return {"x": np.zeros(N_WHEELS * 2 * self.n_modes), "s": np.zeros((N_WHEELS, self.n_modes), complex),
-                "F": F.copy(), "xw": x.copy(), "x_prev": x.copy(), "affine": np.zeros((4, N_WHEELS)),
-                "F_prev": F.copy(), "h": np.zeros(1), "v": np.zeros(N_WHEELS)}
+        nw = self.n_wheels
+        return {"x": np.zeros(nw * 2 * self.n_modes), "s": np.zeros((nw, self.n_modes), complex),
+                "F": F.copy(), "xw": x.copy(), "x_prev": x.copy(), "affine": np.zeros((4, nw)),
+                "F_prev": F.copy(), "h": np.zeros(1), "v": np.zeros(nw)}
 
     def _complex(self, y: np.ndarray) -> np.ndarray:
-        Y = np.asarray(y).reshape(N_WHEELS, 2, self.n_modes)
+        Y = np.asarray(y).reshape(self.n_wheels, 2, self.n_modes)
         return Y[:, 0] + 1j * Y[:, 1]
 
     @staticmethod
@@ -280,8 +282,9 @@ class LumpedModalTrack:
         return np.stack([S.real, S.imag], axis=1).ravel()
 
     def initialize(self, x: np.ndarray, F: np.ndarray) -> None:
-        """Static equilibrium under loads F (N) at wheel positions x (m), at rest."""
+        """Static equilibrium under loads F (N) at wheel positions x (m), one per wheel, at rest."""
         x, F = np.asarray(x, float), np.asarray(F, float)
+        require_wheel_arrays("lumped_modal", self.n_wheels, x=x, F=F)
         self.state = self._rest_state(x, F)
         S = -self.readout(x)[0] * F[:, None] / self.lam
         self.state["x"], self.state["s"] = self._real(S), S
@@ -324,7 +327,7 @@ class LumpedModalTrack:
         return z, 2 * material.sum(axis=1).real + conv
 
     def _end_of_step_affine(self) -> np.ndarray:
-        """(4, N_WHEELS): the outputs at the end of the last step as affine functions of the present loads,
+        """(4, n_wheels): the outputs at the end of the last step as affine functions of the present loads,
         z = z0 + z_F F and vz = vz0 + vz_F F (the general formulas of ``rail`` with x = state['xw'])."""
         st = self.state
         S = st["s"]

@@ -23,8 +23,7 @@ import math
 import numpy as np
 
 from fmus.parameters import ParameterSpec, defaults, non_negative, positive, real, require_valid
-
-N_WHEELS = 4
+from fmus.track.wheels import DEFAULT_WHEELS, require_wheel_arrays, wheel_count
 
 
 def lumped_periodic_parameter_specs() -> dict[str, ParameterSpec]:
@@ -63,18 +62,19 @@ def lumped_periodic_parameters() -> dict[str, float]:
 
 
 class LumpedPeriodicTrack:
-    """Four independent rail-pad-sleeper-ballast oscillators, one under each wheel.
+    """Independent rail-pad-sleeper-ballast oscillators, one under each of ``n_wheels`` wheels.
 
-    ``state['x']`` is flat (16,): per wheel [z_rail, z_sleeper, v_rail, v_sleeper] (m, m/s).
+    ``state['x']`` is flat (4 n_wheels,): per wheel [z_rail, z_sleeper, v_rail, v_sleeper] (m, m/s).
     Inputs per wheel: position x (m) and load F (N, compression positive, pushing the rail down).
     Integration: trapezoidal rule (A-stable, second order) with the position-dependent matrices
     evaluated at both ends of each internal step.
     """
 
-    def __init__(self, params: dict[str, float]):
+    def __init__(self, params: dict[str, float], n_wheels: int = DEFAULT_WHEELS):
         require_valid(params, lumped_periodic_parameter_specs(), "lumped_periodic")
         self.p = params
-        self.state = {"x": np.zeros(N_WHEELS * 4)}
+        self.n_wheels = wheel_count(n_wheels, "lumped_periodic")
+        self.state = {"x": np.zeros(self.n_wheels * 4)}
 
     def support_factor(self, x: np.ndarray) -> np.ndarray:
         """s(x): 1 over a sleeper, 1 - alpha at mid-span."""
@@ -89,7 +89,7 @@ class LumpedPeriodicTrack:
         return kp * kb / (kp + kb)
 
     def _matrices(self, x: np.ndarray) -> np.ndarray:
-        """State matrices A (4 wheels x 4 x 4) at wheel positions x; input enters as F/m_rail."""
+        """State matrices A (wheels x 4 x 4) at wheel positions x; input enters as F/m_rail."""
         p = self.p
         s = self.support_factor(x)
         kp, kb = p["pad_stiffness_N_per_m"] * s, p["ballast_stiffness_N_per_m"] * s
@@ -103,10 +103,11 @@ class LumpedPeriodicTrack:
         return A
 
     def initialize(self, x: np.ndarray, F: np.ndarray) -> None:
-        """Static equilibrium under loads F (N) at positions x (m)."""
+        """Static equilibrium under loads F (N) at positions x (m), one per wheel."""
+        require_wheel_arrays("lumped_periodic", self.n_wheels, x=np.asarray(x), F=np.asarray(F))
         s = self.support_factor(x)
         kp, kb = self.p["pad_stiffness_N_per_m"] * s, self.p["ballast_stiffness_N_per_m"] * s
-        st = np.zeros((N_WHEELS, 4))
+        st = np.zeros((self.n_wheels, 4))
         st[:, 1] = F / kb
         st[:, 0] = F / kb + F / kp
         self.state["x"] = st.ravel()
@@ -117,12 +118,12 @@ class LumpedPeriodicTrack:
 
         The rail masses carry the whole deflection: no direct part from the loads F, no convective rate.
         """
-        st = y.reshape(N_WHEELS, 4)
+        st = y.reshape(self.n_wheels, 4)
         return st[:, 0].copy(), st[:, 2].copy()
 
     def derivative(self, t: float, y: np.ndarray, x: np.ndarray, F: np.ndarray) -> np.ndarray:
         """d(state)/dt for wheel positions x (m) and loads F (N)."""
-        d = np.einsum("wij,wj->wi", self._matrices(x), y.reshape(N_WHEELS, 4))
+        d = np.einsum("wij,wj->wi", self._matrices(x), y.reshape(self.n_wheels, 4))
         d[:, 2] += F / self.p["rail_mass_kg"]
         return d.ravel()
 
@@ -132,7 +133,8 @@ class LumpedPeriodicTrack:
         Each internal step of length dt is the trapezoidal rule on ``derivative`` with the support at both
         ends. Substituting z_end = z + dt/2 (v + v_end) leaves a symmetric 2 x 2 system per wheel for the end
         velocities (rail, sleeper), solved in closed form. The wheels are independent and few, so this runs on
-        Python floats: numpy's per-call overhead on arrays of four made it five times slower.
+        Python floats: numpy's per-call overhead on arrays of four made it five times slower (the cost grows
+        linearly with the wheels).
         """
         p = self.p
         n = max(1, math.ceil(h / p["max_internal_step_s"] - 1e-9))

@@ -44,9 +44,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from fmus.parameters import ParameterSpec, flag, non_negative, positive
+from fmus.track.wheels import DEFAULT_WHEELS, require_wheel_arrays, wheel_count, wheel_rails
 
-N_WHEELS = 4
-WHEEL_RAIL = np.array([0, 1, 0, 1])  # wheels 1, 3 on the right rail (0); 2, 4 on the left rail (1)
 _GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(5)
 
 
@@ -242,7 +241,8 @@ def sponge_profile(mesh: BeamMesh, length: float, peak: float) -> np.ndarray:
 
 
 class ModalBeamTrack:
-    """Two identical rails (right: wheels 1, 3; left: wheels 2, 4), each the same FE model, reduced modally.
+    """Two identical rails (right: the odd wheels 1, 3, ...; left: the even ones), each the same FE model,
+    reduced modally; ``n_wheels`` wheels (fmus/track/wheels.py), all those of a rail superposed on it.
 
     Subclasses (or callers) give the FE matrices (K, M, C) of one rail with its supports, the mesh and
     the modal cut-off. The reduced first-order system y' = A y + B Phi(x)^T F, y = [q, q'], is
@@ -252,13 +252,16 @@ class ModalBeamTrack:
 
     ``state``: 'x' flat real (2 rails x [Re s, Im s]) plus the last loads 'F', positions 'xw' (and
     'x_prev' at the start of the last step of length 'h'), wheel speeds 'v' and the rate of the
-    quasi-static correction 'corr_rate': complete for rollback.
+    quasi-static correction 'corr_rate' (one value per wheel each): complete for rollback.
     """
 
+    model_name = "beam track"  # in error messages; the concrete tracks name themselves
+
     def __init__(self, mesh: BeamMesh, K: np.ndarray, M: np.ndarray, C: np.ndarray, cutoff_hz: float,
-                 static_correction: bool = True, min_modes: int = 1):
+                 static_correction: bool = True, min_modes: int = 1, n_wheels: int = DEFAULT_WHEELS):
         from scipy.linalg import cho_factor, cho_solve, eigh
 
+        self.n_wheels = wheel_count(n_wheels, self.model_name)
         self.mesh, self.K, self.M, self.C = mesh, K, M, C
         self.cutoff_hz = float(cutoff_hz)
         wc2 = (2 * math.pi * self.cutoff_hz) ** 2
@@ -295,9 +298,9 @@ class ModalBeamTrack:
         self._readout = np.stack([self.Phi_rail @ V[:n], self.Phi_rail @ V[n:], self.Phi_rail @ Vinv[:, n:].T], axis=1)
         self._steps: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._kin_cache: dict[bytes, tuple] = {}
-        self.state = {"x": np.zeros(2 * 4 * n), "F": np.zeros(N_WHEELS), "xw": np.zeros(N_WHEELS),
-                      "x_prev": np.zeros(N_WHEELS), "h": np.zeros(1), "v": np.zeros(N_WHEELS),
-                      "corr_rate": np.zeros(N_WHEELS)}
+        nw = self.n_wheels
+        self.state = {"x": np.zeros(2 * 4 * n), "F": np.zeros(nw), "xw": np.zeros(nw),
+                      "x_prev": np.zeros(nw), "h": np.zeros(1), "v": np.zeros(nw), "corr_rate": np.zeros(nw)}
 
     # ----------------------------------------------------------------- modal evaluation
     def _kinematics(self, x) -> tuple[np.ndarray, ...]:
@@ -322,7 +325,7 @@ class ModalBeamTrack:
         G = np.diag(self.mesh.internal_compliance(x))
         if self.R is not None:
             Rb = self.R[dofs[:, None, :, None], dofs[None, :, None, :]]  # (nx, nx, 4, 4)
-            rails = WHEEL_RAIL[np.arange(len(x)) % N_WHEELS]
+            rails = wheel_rails(len(x))
             G = G + np.where(rails[:, None] == rails[None, :], np.einsum("ia,ijab,jb->ij", N, Rb, N), 0.0)
         if len(self._kin_cache) >= 6:
             self._kin_cache.pop(next(iter(self._kin_cache)))
@@ -343,7 +346,7 @@ class ModalBeamTrack:
         return np.stack([pf[0::2].sum(axis=0), pf[1::2].sum(axis=0)])
 
     def _inputs(self, x: np.ndarray, F: np.ndarray) -> np.ndarray:
-        """Complex-coordinate inputs (2 rails, 2n) of loads F at wheel positions x (wheel i on rail i % 2)."""
+        """Complex-coordinate inputs (2 rails, 2n) of loads F at wheel positions x (wheel i on rail (i - 1) % 2)."""
         psi = self._kinematics(x)[3] * np.asarray(F, float)[:, None]
         return np.stack([psi[0::2].sum(axis=0), psi[1::2].sum(axis=0)])
 
@@ -378,12 +381,20 @@ class ModalBeamTrack:
     def _real(S: np.ndarray) -> np.ndarray:
         return np.stack([S.real, S.imag], axis=1).ravel()
 
+    def check_domain(self, x: np.ndarray) -> None:
+        """ValueError unless every wheel position x (m) lies on the modelled rail (the mesh's own message;
+        the concrete tracks name the parameters to change and the values needed)."""
+        self.mesh.locate(x)
+
     def initialize(self, x: np.ndarray, F: np.ndarray) -> None:
-        """Static equilibrium under loads F (N) at wheel positions x (m), track at rest."""
+        """Static equilibrium under loads F (N) at wheel positions x (m), track at rest; ValueError for arrays
+        that are not one value per wheel or a wheel off the modelled rail."""
         x, F = np.asarray(x, float), np.asarray(F, float)
+        require_wheel_arrays(self.model_name, self.n_wheels, x=x, F=F)
+        self.check_domain(x)
         S = -self._inputs(x, F) / self.lam
         self.state = {"x": self._real(S), "F": F.copy(), "xw": x.copy(), "x_prev": x.copy(), "h": np.zeros(1),
-                      "v": np.zeros(N_WHEELS), "corr_rate": np.zeros(N_WHEELS)}
+                      "v": np.zeros(self.n_wheels), "corr_rate": np.zeros(self.n_wheels)}
 
     def derivative(self, t: float, y: np.ndarray, x: np.ndarray, F: np.ndarray) -> np.ndarray:
         """d state['x']/dt for wheel positions x and loads F (the modal part; see rail for the rest)."""
@@ -402,7 +413,7 @@ class ModalBeamTrack:
         """
         x = np.asarray(x, float)
         F = self.state["F"] if F is None else np.asarray(F, float)
-        S = self._complex(y)[WHEEL_RAIL[np.arange(len(x)) % N_WHEELS]]
+        S = self._complex(y)[wheel_rails(len(x))]
         cq, cv, dcq, _, G = self._kinematics(x)
         z = np.einsum("wn,wn->w", cq, S).real + (G * F).sum(axis=1)
         h = float(self.state["h"][0])

@@ -1,6 +1,6 @@
 """Rail on a continuous Winkler foundation (track model ``winkler``): the analytical check.
 
-Each rail (right: wheels 1, 3; left: wheels 2, 4; same parameters) is an Euler-Bernoulli beam
+Each rail (right: the odd wheels 1, 3, ...; left: the even ones; same parameters) is an Euler-Bernoulli beam
 (UIC60: EI 6.38e6 N m^2, m' 60.2 kg/m; reference sheet section 2) on a continuous viscoelastic
 foundation k, c (no sleepers): EI w'''' + m' w'' + c w' + k w = sum F_j delta(x - x_j). Defaults:
 k = 1.608e8 N/m^2 from K = 2k/beta = 2.03e8 N/m with beta = (k/4EI)^(1/4) (Hetenyi 1946; reference
@@ -15,7 +15,8 @@ the defaults it is within 0.5 % of the closed-form steady state (Fryba) after a 
 forms used by the tests are in this module: ``hetenyi_deflection`` and ``fryba_steady_deflection``.
 
 Track ends as in discrete_beam: 36 m of rail from -9 m (7 m beyond the wheels over 20 m of travel; the
-foundation dashpots absorb the radiated waves, a graded end sponge is available but off by default).
+foundation dashpots absorb the radiated waves, a graded end sponge is available but off by default). A
+wheel off the rail at ``initialize`` is refused with the track_start_x_m and track_length_m that would hold it.
 """
 from __future__ import annotations
 
@@ -25,11 +26,11 @@ import numpy as np
 
 from fmus.parameters import ParameterSpec, defaults, non_negative, positive, real, require_valid
 from fmus.track.modal_beam_model import (
-    N_WHEELS, BeamMesh, BeamSection, ModalBeamTrack, modal_numerics_parameter_specs, rail_parameter_specs,
-    sponge_profile,
+    BeamMesh, BeamSection, ModalBeamTrack, modal_numerics_parameter_specs, rail_parameter_specs, sponge_profile,
 )
+from fmus.track.wheels import DEFAULT_WHEELS
 
-__all__ = ["N_WHEELS", "WinklerTrack", "fryba_steady_deflection", "hetenyi_deflection", "infinite_beam_receptance",
+__all__ = ["WinklerTrack", "fryba_steady_deflection", "hetenyi_deflection", "infinite_beam_receptance",
            "winkler_k_for_stiffness", "winkler_parameter_specs", "winkler_parameters"]
 
 
@@ -102,9 +103,12 @@ def infinite_beam_receptance(freqs, EI: float, m: float, k: float, c: float, eta
 
 
 class WinklerTrack(ModalBeamTrack):
-    """Two Euler-Bernoulli rails on a continuous Winkler foundation, reduced to their modes below the cut-off."""
+    """Two Euler-Bernoulli rails on a continuous Winkler foundation, reduced to their modes below the cut-off,
+    loaded by ``n_wheels`` wheels (odd: right rail, even: left)."""
 
-    def __init__(self, params: dict[str, float]):
+    model_name = "winkler"
+
+    def __init__(self, params: dict[str, float], n_wheels: int = DEFAULT_WHEELS):
         p = {**winkler_parameters(), **params}
         require_valid(p, winkler_parameter_specs(), "winkler")
         if p["element_length_m"] > 0.5 * p["track_length_m"]:
@@ -123,7 +127,23 @@ class WinklerTrack(ModalBeamTrack):
         eta, f_ref = float(p["rail_loss_factor"]), float(p["rail_loss_reference_frequency_Hz"])
         if eta > 0:
             C += eta / (2 * math.pi * f_ref) * Kb
-        super().__init__(mesh, K, M, C, float(p["cutoff_frequency_Hz"]), static_correction=p["static_correction"])
+        super().__init__(mesh, K, M, C, float(p["cutoff_frequency_Hz"]), static_correction=p["static_correction"],
+                         n_wheels=n_wheels)
+
+    def check_domain(self, x: np.ndarray) -> None:
+        """ValueError naming track_start_x_m and track_length_m, with the values needed, unless the rail holds
+        every wheel (and the values keeping the 7 m beyond the outermost wheels that the defaults keep)."""
+        x = np.asarray(x, float)
+        lo, hi = self.mesh.x_start, self.mesh.x_end
+        tol = 1e-9 * self.mesh.le
+        outside = (x < lo - tol) | (x > hi + tol)
+        if outside.any():
+            start, end = min(lo, x.min()), max(hi, x.max())
+            wheels = ", ".join(f"{i + 1} at {x[i]:g} m" for i in np.flatnonzero(outside))
+            raise ValueError(f"winkler: wheel(s) {wheels} outside the modelled rail [{lo:g}, {hi:g}] m: holding every "
+                             f"wheel needs track_start_x_m <= {start:g} and track_length_m >= {end - start:g} "
+                             f"(track_start_x_m = {x.min() - 7:g} and track_length_m = {x.max() - x.min() + 14:g} keep "
+                             "the 7 m of rail beyond the outermost wheels that the defaults keep)")
 
     @property
     def k(self) -> float:
