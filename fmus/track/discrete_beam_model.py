@@ -42,11 +42,12 @@ from fmus.track.modal_beam_model import (
 from fmus.track.uniform_support import uniform_support_matrices
 from fmus.track.wheels import DEFAULT_WHEELS
 
-__all__ = ["DiscreteBeamTrack", "discrete_beam_parameter_specs", "discrete_beam_parameters",
+__all__ = ["END_MARGIN_M", "DiscreteBeamTrack", "discrete_beam_parameter_specs", "discrete_beam_parameters",
            "pinned_pinned_frequency", "rail_extent_problem"]
 
-#: rail the defaults keep beyond the outermost wheel at the ends of their 20 m of travel (m), as advised
-ADVISED_END_MARGIN_M = 7.0
+#: rail beyond the outermost wheels (m) that the default rail keeps at the ends of its 20 m of travel: advised
+#: for fixed rails, required at every moment of the moving window (discrete_beam_window_model)
+END_MARGIN_M = 7.0
 
 
 def discrete_beam_parameter_specs() -> dict[str, ParameterSpec]:
@@ -92,7 +93,7 @@ def pinned_pinned_frequency(EI: float, kGA: float, rhoA: float, rhoI: float, spa
 
 def rail_extent_problem(x: np.ndarray, x_start: float, n_bays: int, spacing: float, first_sleeper: float) -> str | None:
     """Why a fixed rail of ``n_bays`` bays from the sleeper at ``x_start`` does not hold every wheel position x (m),
-    with the track_start_x_m and n_bays that would (and those keeping ADVISED_END_MARGIN_M beyond the
+    with the track_start_x_m and n_bays that would (and those keeping END_MARGIN_M beyond the
     outermost wheels); None if it holds them."""
     x = np.asarray(x, float)
     end = x_start + n_bays * spacing
@@ -106,11 +107,12 @@ def rail_extent_problem(x: np.ndarray, x_start: float, n_bays: int, spacing: flo
         return start, math.ceil((hi - start) / spacing - 1e-9)
 
     start, bays = extent(min(x_start, x.min()), max(end, x.max()))
-    start7, bays7 = extent(x.min() - ADVISED_END_MARGIN_M, x.max() + ADVISED_END_MARGIN_M)
+    start7, bays7 = extent(x.min() - END_MARGIN_M, x.max() + END_MARGIN_M)
     wheels = ", ".join(f"{i + 1} at {x[i]:g} m" for i in np.flatnonzero(outside))
     return (f"wheel(s) {wheels} outside the modelled rail [{x_start:g}, {end:g}] m: holding every wheel needs "
             f"track_start_x_m <= {start:g} and n_bays >= {bays} (track_start_x_m = {start7:g} and n_bays = {bays7} "
-            f"keep the {ADVISED_END_MARGIN_M:g} m of rail beyond the outermost wheels that the defaults keep)")
+            f"leave {END_MARGIN_M:g} m of rail beyond the outermost wheels, as the defaults do at the ends of "
+            "their 20 m of travel; add the distance to travel)")
 
 
 class DiscreteBeamTrack(ModalBeamTrack):

@@ -25,12 +25,16 @@ exactly at rest), the free ends of the window (they stay at the same distance fr
 within one bay), and the part of the relabelled state outside the retained modes (the projection
 drops it; 2e-5 to 3.4e-5 of the static deflection under the wheels for the static field).
 
-Wheels. ``n_wheels`` wheels (odd: right rail, even: left), all those of a rail superposed on it. The window
-must hold them while it follows them: with the mean wheel position up to a bay off its centre before a shift,
-and a step's travel, ``n_bays`` >= 2 max|x_i - mean x| / l_s + 3 (``window_bays_needed``; 6 for a bogie, 30
-for an 8-wheel wagon with its wheels over 16 m, 63 for two wagons over 36 m); ``initialize`` refuses a
-window shorter than that, naming n_bays and the value needed (the default 40 bays are for one bogie or one
-wagon). The window leaves (n_bays l_s - spread) / 2 - l_s of rail beyond the outermost wheels at the least.
+Wheels. ``n_wheels`` wheels (odd: right rail, even: left), all those of a rail superposed on it. With the
+mean wheel position up to a bay off the window centre before a shift, the window leaves at the least
+n_bays l_s / 2 - max|x_i - mean x| - l_s of rail beyond the outermost wheels; ``initialize`` refuses a window
+that leaves less than END_MARGIN_M (7 m, what the default fixed rail keeps) and names n_bays and the value
+needed (``window_bays_needed``): 29 bays for a bogie (the default 40 leave 10.5 m), 52 for an 8-wheel wagon
+(wheels over 16 m), 86 for two such wagons (36 m), 92 for 40 m. Why a margin and not only the wheels held:
+a wagon under moving loads (120 km/h over 6 m, +-10 kN at 60 Hz, +-5 kN at 470 Hz) departs from a fixed
+100-bay rail by 88 / 0.27 / 0.10 / 0.057 / 0.019 um with 30 / 40 / 50 / 60 / 80 bays (0.4 / 3.4 / 6.4 / 9.4 /
+15.4 m left), out of a 184 um range. Held fixed (``window_moves = false``), the window need only hold the
+wheels where ``initialize`` puts it.
 
 The state (engine state plus the window's position, ``state['window']``, in bays from the sleeper
 at ``first_sleeper_x_m``) is complete: rollback is bit-identical. Positions inside the engine's
@@ -43,7 +47,7 @@ import math
 import numpy as np
 
 from fmus.parameters import ParameterSpec, count, defaults, flag, require_valid
-from fmus.track.discrete_beam_model import DiscreteBeamTrack, discrete_beam_parameter_specs
+from fmus.track.discrete_beam_model import END_MARGIN_M, DiscreteBeamTrack, discrete_beam_parameter_specs
 from fmus.track.wheels import DEFAULT_WHEELS, require_wheel_arrays
 
 __all__ = ["WindowedDiscreteBeamTrack", "discrete_beam_window_parameter_specs", "discrete_beam_window_parameters",
@@ -67,12 +71,15 @@ def discrete_beam_window_parameters() -> dict[str, float | int | bool]:
     return defaults(discrete_beam_window_parameter_specs())
 
 
-def window_bays_needed(x: np.ndarray, spacing: float) -> int:
-    """Fewest bays of a window that holds wheels at positions x (m) while it follows them: centred on the
-    mean wheel position, which may drift up to a bay (spacing, m) from its centre before the window moves,
-    plus half a bay for the travel of a step."""
+def window_bays_needed(x: np.ndarray, spacing: float, moves: bool = True) -> int:
+    """Fewest bays of a window for wheels at positions x (m), sleeper spacing ``spacing`` (m). Moving: END_MARGIN_M
+    of rail beyond the outermost wheels at every moment (the window is centred on the mean wheel position, which
+    drifts up to a bay from its centre before the window moves). Fixed: the wheels held where initialize puts
+    the window (its centre within half a bay of the mean wheel position)."""
     x = np.asarray(x, float)
-    return math.ceil(2 * float(np.max(np.abs(x - np.mean(x)))) / spacing + 3 - 1e-9)
+    reach = float(np.max(np.abs(x - np.mean(x))))
+    half = reach + spacing + END_MARGIN_M if moves else reach + 0.5 * spacing
+    return math.ceil(2 * half / spacing - 1e-9)
 
 
 class WindowedDiscreteBeamTrack:
@@ -168,14 +175,15 @@ class WindowedDiscreteBeamTrack:
 
     def initialize(self, x: np.ndarray, F: np.ndarray) -> None:
         """Window centred on the wheels (sleeper grid), static equilibrium under loads F at positions x; ValueError
-        naming n_bays and the value needed if the window cannot hold the wheels (window_bays_needed)."""
+        naming n_bays and the value needed if the window is too short for the wheels (window_bays_needed)."""
         x = np.asarray(x, float)
         require_wheel_arrays(self.model_name, self.n_wheels, x=x, F=np.asarray(F))
-        needed = window_bays_needed(x, self.spacing)
+        needed = window_bays_needed(x, self.spacing, self.moves)
         if self.n_bays < needed:
+            why = (f"to keep {END_MARGIN_M:g} m of rail beyond the outermost wheels while it follows them (it moves once "
+                   "the mean wheel position is a bay off its centre)") if self.moves else "to hold them"
             raise ValueError(f"{self.model_name}: the wheels spread over {np.ptp(x):g} m (from {x.min():g} to "
-                             f"{x.max():g} m) need a window of n_bays >= {needed} (it follows the mean wheel position "
-                             f"and moves once that is a bay off its centre); n_bays is {self.n_bays}")
+                             f"{x.max():g} m) need a window of n_bays >= {needed} {why}; n_bays is {self.n_bays}")
         d = (float(np.mean(x)) - self._local_centre) / self.spacing
         window = np.array([math.floor(d + 0.5)], dtype=np.int64)
         self.beam.state["window"] = window

@@ -142,8 +142,9 @@ class WinklerTrack(ModalBeamTrack):
             wheels = ", ".join(f"{i + 1} at {x[i]:g} m" for i in np.flatnonzero(outside))
             raise ValueError(f"winkler: wheel(s) {wheels} outside the modelled rail [{lo:g}, {hi:g}] m: holding every "
                              f"wheel needs track_start_x_m <= {start:g} and track_length_m >= {end - start:g} "
-                             f"(track_start_x_m = {x.min() - 7:g} and track_length_m = {x.max() - x.min() + 14:g} keep "
-                             "the 7 m of rail beyond the outermost wheels that the defaults keep)")
+                             f"(track_start_x_m = {x.min() - 7:g} and track_length_m = {x.max() - x.min() + 14:g} leave "
+                             "7 m of rail beyond the outermost wheels, as the defaults do at the ends of their 20 m of "
+                             "travel; add the distance to travel)")
 
     @property
     def k(self) -> float:
