@@ -1,7 +1,7 @@
 """FMU adapter of the discretely supported Timoshenko rail (track model ``discrete_beam``)."""
 from __future__ import annotations
 
-from fmus.fmu_runtime import COMMON_PARAMETER_SPECS
+from fmus.fmu_runtime import COMMON_PARAMETER_SPECS, DEFAULT_WHEELS
 from fmus.parameters import defaults
 from fmus.track.discrete_beam_model import DiscreteBeamTrack, discrete_beam_parameter_specs
 from fmus.track.lateral_track import beam_lateral_parameter_specs, lateral_parameters
@@ -26,20 +26,21 @@ def default_parameters() -> dict:
     return defaults(parameter_specs())
 
 
-def make_model(params: dict) -> DiscreteBeamTrack:
+def make_model(params: dict, n_wheels: int = DEFAULT_WHEELS) -> DiscreteBeamTrack:
+    """The two rails under ``n_wheels`` wheels, from the FMU parameters (the model's are taken)."""
     specs = discrete_beam_parameter_specs()
-    return DiscreteBeamTrack({k: v for k, v in params.items() if k in specs})
+    return DiscreteBeamTrack({k: v for k, v in params.items() if k in specs}, n_wheels)
 
 
-def make_lateral_model(params: dict) -> DiscreteBeamTrack:
+def make_lateral_model(params: dict, n_wheels: int = DEFAULT_WHEELS) -> DiscreteBeamTrack:
     """The lateral rail: the same beam model with the rail's lateral bending properties and lateral supports."""
     specs = model_parameter_specs()
     return DiscreteBeamTrack(lateral_parameters({k: v for k, v in params.items() if k in specs},
-                                                beam_lateral_parameter_specs()))
+                                                beam_lateral_parameter_specs()), n_wheels)
 
 
 class DiscreteBeamTrackFmu(TrackAdapter):
-    """Two discretely supported Timoshenko rails (modal), loaded by four moving wheels."""
+    """Two discretely supported Timoshenko rails (modal), loaded by the FMU's moving wheels."""
 
     description = "railcosim discrete_beam: Timoshenko rails on discrete supports, modal, vertical and lateral"
     direct_feedthrough = True  # static correction: the rail deflection follows the present loads

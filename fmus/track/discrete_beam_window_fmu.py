@@ -1,7 +1,7 @@
 """FMU adapter of the discretely supported rail over a window that moves with the vehicle (``discrete_beam_window``)."""
 from __future__ import annotations
 
-from fmus.fmu_runtime import COMMON_PARAMETER_SPECS
+from fmus.fmu_runtime import COMMON_PARAMETER_SPECS, DEFAULT_WHEELS
 from fmus.parameters import defaults
 from fmus.track.discrete_beam_window_model import WindowedDiscreteBeamTrack, discrete_beam_window_parameter_specs
 from fmus.track.track_adapter import TrackAdapter
@@ -28,20 +28,21 @@ def _model_parameters(params: dict) -> dict:
     return {k: v for k, v in params.items() if k in specs}
 
 
-def make_model(params: dict) -> WindowedDiscreteBeamTrack:
-    return WindowedDiscreteBeamTrack(_model_parameters(params))
+def make_model(params: dict, n_wheels: int = DEFAULT_WHEELS) -> WindowedDiscreteBeamTrack:
+    """The windowed rails under ``n_wheels`` wheels, from the FMU parameters (the model's are taken)."""
+    return WindowedDiscreteBeamTrack(_model_parameters(params), n_wheels)
 
 
-def make_reference_model(params: dict) -> WindowedDiscreteBeamTrack:
+def make_reference_model(params: dict, n_wheels: int = DEFAULT_WHEELS) -> WindowedDiscreteBeamTrack:
     """The monolithic reference's track: the same rail held fixed where the window starts, with
     REFERENCE_EXTRA_BAYS more bays at each end (a fixed rail that the moving window must reproduce)."""
     p = _model_parameters(params)
     n_bays = int(p.get("n_bays", discrete_beam_window_parameter_specs()["n_bays"].default))
-    return WindowedDiscreteBeamTrack(p | {"n_bays": n_bays + 2 * REFERENCE_EXTRA_BAYS, "window_moves": False})
+    return WindowedDiscreteBeamTrack(p | {"n_bays": n_bays + 2 * REFERENCE_EXTRA_BAYS, "window_moves": False}, n_wheels)
 
 
 class DiscreteBeamWindowTrackFmu(TrackAdapter):
-    """Two discretely supported Timoshenko rails (modal) over a moving window, loaded by four moving wheels."""
+    """Two discretely supported Timoshenko rails (modal) over a moving window, loaded by the FMU's moving wheels."""
 
     description = "railcosim discrete_beam_window: discrete_beam over a window moving with the vehicle, vertical"
     direct_feedthrough = True  # static correction: the rail deflection follows the present loads

@@ -1,7 +1,7 @@
 """FMU adapter of the lumped track with the discrete rail's position dependence (track model ``lumped_modal``)."""
 from __future__ import annotations
 
-from fmus.fmu_runtime import COMMON_PARAMETER_SPECS
+from fmus.fmu_runtime import COMMON_PARAMETER_SPECS, DEFAULT_WHEELS
 from fmus.parameters import defaults
 from fmus.track.lumped_modal_model import LumpedModalTrack, lumped_modal_parameter_specs
 from fmus.track.track_adapter import TrackAdapter
@@ -20,9 +20,10 @@ def default_parameters() -> dict:
     return defaults(parameter_specs())
 
 
-def make_model(params: dict) -> LumpedModalTrack:
+def make_model(params: dict, n_wheels: int = DEFAULT_WHEELS) -> LumpedModalTrack:
+    """The modal models under ``n_wheels`` wheels, from the FMU parameters (the model's are taken)."""
     specs = lumped_modal_parameter_specs()
-    return LumpedModalTrack({k: v for k, v in params.items() if k in specs})
+    return LumpedModalTrack({k: v for k, v in params.items() if k in specs}, n_wheels)
 
 
 class LumpedModalTrackFmu(TrackAdapter):

@@ -1,7 +1,7 @@
 """FMU adapter of the lumped periodic track (track model ``lumped_periodic``)."""
 from __future__ import annotations
 
-from fmus.fmu_runtime import COMMON_PARAMETER_SPECS
+from fmus.fmu_runtime import COMMON_PARAMETER_SPECS, DEFAULT_WHEELS
 from fmus.parameters import defaults
 from fmus.track.lateral_track import lateral_parameters, lumped_lateral_parameter_specs
 from fmus.track.lumped_periodic_model import LumpedPeriodicTrack, lumped_periodic_parameter_specs
@@ -26,16 +26,17 @@ def default_parameters() -> dict:
     return defaults(parameter_specs())
 
 
-def make_model(params: dict) -> LumpedPeriodicTrack:
+def make_model(params: dict, n_wheels: int = DEFAULT_WHEELS) -> LumpedPeriodicTrack:
+    """The oscillators under ``n_wheels`` wheels, from the FMU parameters (the model's are taken)."""
     specs = lumped_periodic_parameter_specs()
-    return LumpedPeriodicTrack({k: v for k, v in params.items() if k in specs})
+    return LumpedPeriodicTrack({k: v for k, v in params.items() if k in specs}, n_wheels)
 
 
-def make_lateral_model(params: dict) -> LumpedPeriodicTrack:
+def make_lateral_model(params: dict, n_wheels: int = DEFAULT_WHEELS) -> LumpedPeriodicTrack:
     """The lateral oscillator under each wheel: the same model with the lateral effective rail and supports."""
     specs = model_parameter_specs()
     return LumpedPeriodicTrack(lateral_parameters({k: v for k, v in params.items() if k in specs},
-                                                  lumped_lateral_parameter_specs()))
+                                                  lumped_lateral_parameter_specs()), n_wheels)
 
 
 class LumpedPeriodicTrackFmu(TrackAdapter):

@@ -1,13 +1,14 @@
 """The FMU adapter shared by every track model: the interface contract's ports over a TrackModel.
 
 Inputs wheel[i].x (m) and wheel[i].Fz (N, compression positive); outputs rail[i].z (m, down) and
-rail[i].vz (m/s) under each wheel. A concrete adapter sets ``model_factory`` (parameters ->
-TrackModel), ``model_parameter_specs`` (-> dict of fmus.parameters.ParameterSpec), its FMI
+rail[i].vz (m/s) under each wheel i = 1..n_wheels (the FMU's structural wheel count, fmus/fmu_runtime.py;
+odd wheels on the right rail, even on the left). A concrete adapter sets ``model_factory`` ((parameters,
+n_wheels) -> TrackModel), ``model_parameter_specs`` (-> dict of fmus.parameters.ParameterSpec), its FMI
 description and ``direct_feedthrough``: True for models whose rail deflection has a quasi-static
 part in the present loads (the beam tracks' static correction), so the outputs depend directly on
 every wheel's position and load.
 
-A track with lateral dynamics also sets ``lateral_factory`` (parameters -> the lateral TrackModel,
+A track with lateral dynamics also sets ``lateral_factory`` ((parameters, n_wheels) -> the lateral TrackModel,
 fmus/track/lateral_track.py): it gains the input wheel[i].Fy (N, the lateral force of the rail on
 the wheel, positive to the right; 0 when left unconnected) and the outputs rail[i].y, rail[i].vy
 (m, m/s, to the right), and its model is the vertical and the lateral one side by side.
@@ -18,7 +19,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from fmus.fmu_runtime import N_WHEELS, RailcosimSlave
+from fmus.fmu_runtime import DEFAULT_WHEELS, RailcosimSlave
 from fmus.track.lateral_track import TrackWithLateral
 
 INPUTS = (("x", 0.0, "[m] position of wheel {i} along the track"),
@@ -38,20 +39,21 @@ def port_tables(adapter: type) -> tuple[tuple, tuple]:
     return INPUTS + LATERAL_INPUTS, OUTPUTS + LATERAL_OUTPUTS
 
 
-def build_track_model(adapter: type, params: dict):
-    """The adapter's model: its vertical TrackModel, composed with the lateral one if it has one."""
-    vertical = adapter.model_factory(params)
+def build_track_model(adapter: type, params: dict, n_wheels: int = DEFAULT_WHEELS):
+    """The adapter's model for ``n_wheels`` wheels: its vertical TrackModel, composed with the lateral one if it
+    has one."""
+    vertical = adapter.model_factory(params, n_wheels)
     if getattr(adapter, "lateral_factory", None) is None:
         return vertical
-    return TrackWithLateral(vertical, adapter.lateral_factory(params))
+    return TrackWithLateral(vertical, adapter.lateral_factory(params, n_wheels))
 
 
 class TrackAdapter(RailcosimSlave):
     """Track ports over any TrackModel (fmus.model_protocols)."""
 
-    model_factory: Callable[[dict], object]
+    model_factory: Callable[[dict, int], object]
     model_parameter_specs: Callable[[], dict]
-    lateral_factory: Callable[[dict], object] | None = None
+    lateral_factory: Callable[[dict, int], object] | None = None
     direct_feedthrough: bool = False
 
     def __init__(self, **kwargs):
@@ -64,26 +66,29 @@ class TrackAdapter(RailcosimSlave):
         if self.lateral_factory is not None:  # lateral outputs follow the positions and the lateral forces
             planes.append((INPUTS[:1] + LATERAL_INPUTS, LATERAL_OUTPUTS))
         for plane_inputs, plane_outputs in planes:
-            every_wheel = [f"wheel[{j}].{key}" for key, *_ in plane_inputs for j in range(1, N_WHEELS + 1)]
+            every_wheel = [f"wheel[{j}].{key}" for key, *_ in plane_inputs for j in range(1, self.n_wheels + 1)]
             self.add_wheel_outputs(plane_outputs, body="rail", initial_dependencies=lambda i, d=every_wheel: d,
                                    step_dependencies=(lambda i, d=every_wheel: d) if self.direct_feedthrough else None)
 
     def build_model(self):
-        return build_track_model(type(self), self.params)
+        return build_track_model(type(self), self.params, self.n_wheels)
 
     def _outputs(self) -> np.ndarray:
-        return np.concatenate(self.model.rail(self.model.state["x"], self.u[:N_WHEELS]))
+        return np.concatenate(self.model.rail(self.model.state["x"], self.u[:self.n_wheels]))
 
     def initial_outputs(self, u):
-        self.model.initialize(u[:N_WHEELS], u[N_WHEELS:])
+        n = self.n_wheels
+        self.model.initialize(u[:n], u[n:])
         return self._outputs()
 
     def initialize(self, u):
         return self.initial_outputs(u)
 
     def current_outputs(self, u):
-        return np.concatenate(self.model.rail(self.model.state["x"], u[:N_WHEELS], u[N_WHEELS:]))
+        n = self.n_wheels
+        return np.concatenate(self.model.rail(self.model.state["x"], u[:n], u[n:]))
 
     def advance(self, t, h, u_start, u_end):
-        self.model.advance(t, h, u_start[:N_WHEELS], u_end[:N_WHEELS], u_start[N_WHEELS:], u_end[N_WHEELS:])
+        n = self.n_wheels
+        self.model.advance(t, h, u_start[:n], u_end[:n], u_start[n:], u_end[n:])
         return self._outputs()

@@ -1,7 +1,7 @@
 """FMU adapter of the rail on a continuous Winkler foundation (track model ``winkler``)."""
 from __future__ import annotations
 
-from fmus.fmu_runtime import COMMON_PARAMETER_SPECS
+from fmus.fmu_runtime import COMMON_PARAMETER_SPECS, DEFAULT_WHEELS
 from fmus.parameters import defaults
 from fmus.track.track_adapter import TrackAdapter
 from fmus.track.winkler_model import WinklerTrack, winkler_parameter_specs
@@ -20,13 +20,14 @@ def default_parameters() -> dict:
     return defaults(parameter_specs())
 
 
-def make_model(params: dict) -> WinklerTrack:
+def make_model(params: dict, n_wheels: int = DEFAULT_WHEELS) -> WinklerTrack:
+    """The two rails under ``n_wheels`` wheels, from the FMU parameters (the model's are taken)."""
     specs = winkler_parameter_specs()
-    return WinklerTrack({k: v for k, v in params.items() if k in specs})
+    return WinklerTrack({k: v for k, v in params.items() if k in specs}, n_wheels)
 
 
 class WinklerTrackFmu(TrackAdapter):
-    """Two Euler-Bernoulli rails on a Winkler foundation (modal), loaded by four moving wheels."""
+    """Two Euler-Bernoulli rails on a Winkler foundation (modal), loaded by the FMU's moving wheels."""
 
     description = "railcosim winkler: Euler-Bernoulli rails on a continuous Winkler foundation, modal, vertical"
     direct_feedthrough = True  # static correction: the rail deflection follows the present loads
