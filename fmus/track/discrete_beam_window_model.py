@@ -25,6 +25,17 @@ exactly at rest), the free ends of the window (they stay at the same distance fr
 within one bay), and the part of the relabelled state outside the retained modes (the projection
 drops it; 2e-5 to 3.4e-5 of the static deflection under the wheels for the static field).
 
+Wheels. ``n_wheels`` wheels (odd: right rail, even: left), all those of a rail superposed on it. With the
+mean wheel position up to a bay off the window centre before a shift, the window leaves at the least
+n_bays l_s / 2 - max|x_i - mean x| - l_s of rail beyond the outermost wheels; ``initialize`` refuses a window
+that leaves less than END_MARGIN_M (7 m, what the default fixed rail keeps) and names n_bays and the value
+needed (``window_bays_needed``): 29 bays for a bogie (the default 40 leave 10.5 m), 52 for an 8-wheel wagon
+(wheels over 16 m), 86 for two such wagons (36 m), 92 for 40 m. Why a margin and not only the wheels held:
+a wagon under moving loads (120 km/h over 6 m, +-10 kN at 60 Hz, +-5 kN at 470 Hz) departs from a fixed
+100-bay rail by 88 / 0.27 / 0.10 / 0.057 / 0.019 um with 30 / 40 / 50 / 60 / 80 bays (0.4 / 3.4 / 6.4 / 9.4 /
+15.4 m left), out of a 184 um range. Held fixed (``window_moves = false``), the window need only hold the
+wheels where ``initialize`` puts it.
+
 The state (engine state plus the window's position, ``state['window']``, in bays from the sleeper
 at ``first_sleeper_x_m``) is complete: rollback is bit-identical. Positions inside the engine's
 state are the window's local ones.
@@ -36,11 +47,11 @@ import math
 import numpy as np
 
 from fmus.parameters import ParameterSpec, count, defaults, flag, require_valid
-from fmus.track.discrete_beam_model import DiscreteBeamTrack, discrete_beam_parameter_specs
-from fmus.track.modal_beam_model import N_WHEELS
+from fmus.track.discrete_beam_model import END_MARGIN_M, DiscreteBeamTrack, discrete_beam_parameter_specs
+from fmus.track.wheels import DEFAULT_WHEELS, require_wheel_arrays
 
-__all__ = ["N_WHEELS", "WindowedDiscreteBeamTrack", "discrete_beam_window_parameter_specs",
-           "discrete_beam_window_parameters"]
+__all__ = ["WindowedDiscreteBeamTrack", "discrete_beam_window_parameter_specs", "discrete_beam_window_parameters",
+           "window_bays_needed"]
 
 #: the fixed rail's extent, which the window replaces
 _FIXED_EXTENT = ("track_start_x_m", "n_bays")
@@ -60,14 +71,27 @@ def discrete_beam_window_parameters() -> dict[str, float | int | bool]:
     return defaults(discrete_beam_window_parameter_specs())
 
 
+def window_bays_needed(x: np.ndarray, spacing: float, moves: bool = True) -> int:
+    """Fewest bays of a window for wheels at positions x (m), sleeper spacing ``spacing`` (m). Moving: END_MARGIN_M
+    of rail beyond the outermost wheels at every moment (the window is centred on the mean wheel position, which
+    drifts up to a bay from its centre before the window moves). Fixed: the wheels held where initialize puts
+    the window (its centre within half a bay of the mean wheel position)."""
+    x = np.asarray(x, float)
+    reach = float(np.max(np.abs(x - np.mean(x))))
+    half = reach + spacing + END_MARGIN_M if moves else reach + 0.5 * spacing
+    return math.ceil(2 * half / spacing - 1e-9)
+
+
 class WindowedDiscreteBeamTrack:
     """Two discretely supported Timoshenko rails, modelled over a window of bays that follows the wheels.
 
-    TrackModel protocol (fmus.model_protocols) in track coordinates x (m); the engine
-    (``self.beam``, a DiscreteBeamTrack in the window's local coordinates) does the dynamics.
+    TrackModel protocol (fmus.model_protocols) in track coordinates x (m) for ``n_wheels`` wheels; the
+    engine (``self.beam``, a DiscreteBeamTrack in the window's local coordinates) does the dynamics.
     """
 
-    def __init__(self, params: dict):
+    model_name = "discrete_beam_window"
+
+    def __init__(self, params: dict, n_wheels: int = DEFAULT_WHEELS):
         p = {**discrete_beam_window_parameters(), **params}
         require_valid(p, discrete_beam_window_parameter_specs(), "discrete_beam_window")
         self.p = p
@@ -75,7 +99,8 @@ class WindowedDiscreteBeamTrack:
         self.n_bays = int(p["n_bays"])
         beam_keys = discrete_beam_parameter_specs()
         local = {k: v for k, v in p.items() if k in beam_keys} | {"track_start_x_m": p["first_sleeper_x_m"]}
-        self.beam = DiscreteBeamTrack(local)
+        self.beam = DiscreteBeamTrack(local, n_wheels)
+        self.n_wheels = self.beam.n_wheels
         self.moves = bool(p["window_moves"])
         self._local_centre = self.beam.mesh.x_start + 0.5 * self.n_bays * self.spacing
         self.shift_matrices = self._shift_matrices() if self.moves else {}
@@ -149,8 +174,16 @@ class WindowedDiscreteBeamTrack:
         return np.asarray(x, float) - self.offset
 
     def initialize(self, x: np.ndarray, F: np.ndarray) -> None:
-        """Window centred on the wheels (sleeper grid), static equilibrium under loads F at positions x."""
+        """Window centred on the wheels (sleeper grid), static equilibrium under loads F at positions x; ValueError
+        naming n_bays and the value needed if the window is too short for the wheels (window_bays_needed)."""
         x = np.asarray(x, float)
+        require_wheel_arrays(self.model_name, self.n_wheels, x=x, F=np.asarray(F))
+        needed = window_bays_needed(x, self.spacing, self.moves)
+        if self.n_bays < needed:
+            why = (f"to keep {END_MARGIN_M:g} m of rail beyond the outermost wheels while it follows them (it moves once "
+                   "the mean wheel position is a bay off its centre)") if self.moves else "to hold them"
+            raise ValueError(f"{self.model_name}: the wheels spread over {np.ptp(x):g} m (from {x.min():g} to "
+                             f"{x.max():g} m) need a window of n_bays >= {needed} {why}; n_bays is {self.n_bays}")
         d = (float(np.mean(x)) - self._local_centre) / self.spacing
         window = np.array([math.floor(d + 0.5)], dtype=np.int64)
         self.beam.state["window"] = window

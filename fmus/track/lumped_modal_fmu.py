@@ -4,7 +4,7 @@ from __future__ import annotations
 from fmus.fmu_runtime import COMMON_PARAMETER_SPECS, DEFAULT_WHEELS
 from fmus.parameters import defaults
 from fmus.track.lumped_modal_model import LumpedModalTrack, lumped_modal_parameter_specs
-from fmus.track.track_adapter import TrackAdapter, require_default_wheels
+from fmus.track.track_adapter import TrackAdapter
 
 FMU_NAME = "lumped_modal"
 FMU_ROLE = "track"
@@ -21,9 +21,9 @@ def default_parameters() -> dict:
 
 
 def make_model(params: dict, n_wheels: int = DEFAULT_WHEELS) -> LumpedModalTrack:
-    require_default_wheels(n_wheels)
+    """The modal models under ``n_wheels`` wheels, from the FMU parameters (the model's are taken)."""
     specs = lumped_modal_parameter_specs()
-    return LumpedModalTrack({k: v for k, v in params.items() if k in specs})
+    return LumpedModalTrack({k: v for k, v in params.items() if k in specs}, n_wheels)
 
 
 class LumpedModalTrackFmu(TrackAdapter):

@@ -5,7 +5,7 @@ from fmus.fmu_runtime import COMMON_PARAMETER_SPECS, DEFAULT_WHEELS
 from fmus.parameters import defaults
 from fmus.track.lateral_track import lateral_parameters, lumped_lateral_parameter_specs
 from fmus.track.lumped_periodic_model import LumpedPeriodicTrack, lumped_periodic_parameter_specs
-from fmus.track.track_adapter import TrackAdapter, require_default_wheels
+from fmus.track.track_adapter import TrackAdapter
 
 FMU_NAME = "lumped_periodic"
 FMU_ROLE = "track"
@@ -27,16 +27,16 @@ def default_parameters() -> dict:
 
 
 def make_model(params: dict, n_wheels: int = DEFAULT_WHEELS) -> LumpedPeriodicTrack:
-    require_default_wheels(n_wheels)
+    """The oscillators under ``n_wheels`` wheels, from the FMU parameters (the model's are taken)."""
     specs = lumped_periodic_parameter_specs()
-    return LumpedPeriodicTrack({k: v for k, v in params.items() if k in specs})
+    return LumpedPeriodicTrack({k: v for k, v in params.items() if k in specs}, n_wheels)
 
 
-def make_lateral_model(params: dict) -> LumpedPeriodicTrack:
+def make_lateral_model(params: dict, n_wheels: int = DEFAULT_WHEELS) -> LumpedPeriodicTrack:
     """The lateral oscillator under each wheel: the same model with the lateral effective rail and supports."""
     specs = model_parameter_specs()
     return LumpedPeriodicTrack(lateral_parameters({k: v for k, v in params.items() if k in specs},
-                                                  lumped_lateral_parameter_specs()))
+                                                  lumped_lateral_parameter_specs()), n_wheels)
 
 
 class LumpedPeriodicTrackFmu(TrackAdapter):

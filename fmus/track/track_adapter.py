@@ -1,13 +1,14 @@
 """The FMU adapter shared by every track model: the interface contract's ports over a TrackModel.
 
 Inputs wheel[i].x (m) and wheel[i].Fz (N, compression positive); outputs rail[i].z (m, down) and
-rail[i].vz (m/s) under each wheel. A concrete adapter sets ``model_factory`` (parameters ->
-TrackModel), ``model_parameter_specs`` (-> dict of fmus.parameters.ParameterSpec), its FMI
+rail[i].vz (m/s) under each wheel i = 1..n_wheels (the FMU's structural wheel count, fmus/fmu_runtime.py;
+odd wheels on the right rail, even on the left). A concrete adapter sets ``model_factory`` ((parameters,
+n_wheels) -> TrackModel), ``model_parameter_specs`` (-> dict of fmus.parameters.ParameterSpec), its FMI
 description and ``direct_feedthrough``: True for models whose rail deflection has a quasi-static
 part in the present loads (the beam tracks' static correction), so the outputs depend directly on
 every wheel's position and load.
 
-A track with lateral dynamics also sets ``lateral_factory`` (parameters -> the lateral TrackModel,
+A track with lateral dynamics also sets ``lateral_factory`` ((parameters, n_wheels) -> the lateral TrackModel,
 fmus/track/lateral_track.py): it gains the input wheel[i].Fy (N, the lateral force of the rail on
 the wheel, positive to the right; 0 when left unconnected) and the outputs rail[i].y, rail[i].vy
 (m, m/s, to the right), and its model is the vertical and the lateral one side by side.
@@ -38,28 +39,21 @@ def port_tables(adapter: type) -> tuple[tuple, tuple]:
     return INPUTS + LATERAL_INPUTS, OUTPUTS + LATERAL_OUTPUTS
 
 
-def require_default_wheels(n_wheels: int) -> None:
-    """Until the track models take any wheel count: ValueError unless ``n_wheels`` is the default."""
-    if n_wheels != DEFAULT_WHEELS:
-        raise ValueError(f"track models serve {DEFAULT_WHEELS} wheels, not {n_wheels}")
-
-
 def build_track_model(adapter: type, params: dict, n_wheels: int = DEFAULT_WHEELS):
     """The adapter's model for ``n_wheels`` wheels: its vertical TrackModel, composed with the lateral one if it
     has one."""
-    require_default_wheels(n_wheels)
-    vertical = adapter.model_factory(params)
+    vertical = adapter.model_factory(params, n_wheels)
     if getattr(adapter, "lateral_factory", None) is None:
         return vertical
-    return TrackWithLateral(vertical, adapter.lateral_factory(params))
+    return TrackWithLateral(vertical, adapter.lateral_factory(params, n_wheels))
 
 
 class TrackAdapter(RailcosimSlave):
     """Track ports over any TrackModel (fmus.model_protocols)."""
 
-    model_factory: Callable[[dict], object]
+    model_factory: Callable[[dict, int], object]
     model_parameter_specs: Callable[[], dict]
-    lateral_factory: Callable[[dict], object] | None = None
+    lateral_factory: Callable[[dict, int], object] | None = None
     direct_feedthrough: bool = False
 
     def __init__(self, **kwargs):
