@@ -101,7 +101,7 @@ class TrackBlock(Block):
         self.feedthrough = adapter.direct_feedthrough  # a quasi-static part of the deflection in the present loads
         # a track that changes its structure while stepping (a moving window) names a fixed equivalent
         reference = getattr(module, "make_reference_model", None)
-        self.model = reference(params) if reference else build_track_model(adapter, params, n_wheels)
+        self.model = reference(params, n_wheels) if reference else build_track_model(adapter, params, n_wheels)
         inputs, outputs = port_tables(adapter)
         super().__init__(wheel_ports(inputs, n_wheels), wheel_starts(inputs, n_wheels),
                          wheel_ports(outputs, n_wheels, "rail"), np.zeros(0), n_wheels)
