@@ -68,9 +68,9 @@ from fmus.vehicle.wheelset_beam import (
 )
 
 GRAVITY_M_PER_S2 = 9.81
-N_WHEELS = 4
-N_LOADS = 16  # Fz, Fx, Fy, Mz for the four wheels
+WHEELS_PER_BOGIE = 4
 FRAME_DOFS = ("x", "y", "z", "roll", "pitch", "yaw")
+CAR_BODY_DOFS = ("z", "roll", "pitch")
 
 
 def numeric_parameter_specs() -> dict[str, ParameterSpec]:
@@ -180,7 +180,7 @@ def unbalance_parameter_specs() -> dict[str, ParameterSpec]:
     rotating moment) unbalance.
     """
     out = {}
-    for i in range(1, N_WHEELS + 1):
+    for i in range(1, WHEELS_PER_BOGIE + 1):
         out |= {
             f"wheel[{i}].unbalance_kg_m": non_negative(
                 0.0, "kg.m", f"static unbalance of wheel {i}: eccentric mass times its radius"),
@@ -312,31 +312,58 @@ def wheelset_fe(p: dict[str, float], with_axleboxes: bool = True) -> WheelsetFE:
                              extra_masses=extra, shear_deformation=bool(p.get("shear_deformation", False)))
 
 
-# --------------------------------------------------------------------------- bogie assembly
+# --------------------------------------------------------------------------- vehicle assembly
 @dataclass
 class BogieFE:
-    """Full (unreduced) bogie matrices at running speed and the contact/suspension maps."""
+    """Full (unreduced) matrices of one or more bogies (and car bodies) at running speed, and the contact maps.
+
+    N wheels (4 per bogie) in the contract's order: pairs per wheelset from the front, odd = right rail.
+    """
 
     M: np.ndarray
     K: np.ndarray  # symmetric elastic + suspension stiffness
     C: np.ndarray  # symmetric damping: suspension dampers + Kelvin-Voigt tau*KV
     G: np.ndarray  # gyroscopic (skew) at omega_s
     KC: np.ndarray  # circulatory (skew) at omega_s
-    loads: np.ndarray  # n x 16 generalised forces per unit input [Fz1..4, Fx1..4, Fy1..4, Mz1..4]
-    rows: dict[str, np.ndarray]  # 'x','y','z','theta_x','theta_z': 4 x n contact maps
+    loads: np.ndarray  # n x 4N generalised forces per unit input [Fz1..N, Fx1..N, Fy1..N, Mz1..N]
+    rows: dict[str, np.ndarray]  # 'x','y','z','theta_x','theta_z': N x n contact maps
     wheelsets: list[WheelsetFE]
     offsets: list[int]  # first DOF of each wheelset
-    frame: int  # first frame DOF
+    frame: int  # first DOF of the first bogie's frame
     labels: list[str]
     omega_s: float
-    gravity_load: np.ndarray  # absolute static load vector: gravity + car body load on the secondary springs
+    gravity_load: np.ndarray  # absolute static load vector: gravity + the fixed car body's load on its secondary springs
     journal_nodes: list[int]
-    K_secondary: np.ndarray  # the secondary springs' share of K (frame to the fixed car body)
+    K_secondary: np.ndarray  # the share of K of the secondary springs to the fixed car body (zero if none)
     unbalance: np.ndarray  # n x 2: rotating unbalance loads per unit omega_s^2 on cos, sin(omega_s t)
+    frames: list[int]  # first DOF of each bogie's frame
+    car_bodies: list[int]  # first DOF (z, roll, pitch) of each flexible-suspended car body
+    wheel_x: np.ndarray  # N: nominal x (m) of each wheel in the vehicle frame (bogie centres at bogie_x)
 
     @property
     def n(self) -> int:
         return self.M.shape[0]
+
+    @property
+    def n_wheels(self) -> int:
+        return self.rows["z"].shape[0]
+
+
+@dataclass(frozen=True)
+class CarBody:
+    """A rigid car body on the secondary springs of some bogies.
+
+    DOFs (CAR_BODY_DOFS): bounce z (m, down) and roll, pitch (rad, about +x, +y) about its centre of gravity;
+    its longitudinal, lateral and yaw motion are held. ``x_m``: CG position in the vehicle frame (m);
+    ``cg_height_above_secondary_m``: height of the CG above the secondary springs' top points (m).
+    """
+
+    mass_kg: float
+    roll_inertia_kg_m2: float
+    pitch_inertia_kg_m2: float
+    x_m: float
+    cg_height_above_secondary_m: float
+    bogies: tuple[int, ...]
 
 
 def _frame_point_rows(n: int, f0: int, r: np.ndarray) -> np.ndarray:
@@ -351,24 +378,60 @@ def _frame_point_rows(n: int, f0: int, r: np.ndarray) -> np.ndarray:
     return R
 
 
+def _car_body_point_rows(n: int, c0: int, r: np.ndarray) -> np.ndarray:
+    """3 x n: displacement (x, y, z) of a car-body point at r (from its CG) for the DOFs z, roll, pitch at c0."""
+    R = np.zeros((3, n))
+    rx, ry, rz = r
+    R[2, c0] = 1.0
+    R[0, c0 + 2] = rz  # pitch theta_y: x = theta_y rz, z = -theta_y rx
+    R[2, c0 + 2] = -rx
+    R[1, c0 + 1] = -rz  # roll theta_x: y = -theta_x rz, z = theta_x ry
+    R[2, c0 + 1] = ry
+    return R
+
+
 def car_body_load_per_side(p: dict[str, float], bogie_mass: float) -> float:
-    load = 0.5 * (N_WHEELS * p["static_wheel_load_N"] - GRAVITY_M_PER_S2 * bogie_mass)
+    """Load (N) of the fixed car body on each secondary spring of a bogie with static wheel loads static_wheel_load_N."""
+    load = 0.5 * (WHEELS_PER_BOGIE * p["static_wheel_load_N"] - GRAVITY_M_PER_S2 * bogie_mass)
     if load <= 0:
         raise ValueError("static_wheel_load_N is smaller than the bogie's own weight per wheel: the car body would pull the bogie up")
     return load
 
 
 def build_bogie_fe(p: dict[str, float], speed: float | None = None) -> BogieFE:
-    """Assemble the whole bogie (wheelsets 0 leading, 1 trailing; frame last) at running speed ``speed``."""
+    """The single bogie (wheelsets 0 leading, 1 trailing; frame last) under a fixed car body, at ``speed`` (m/s)."""
+    return assemble_vehicle_fe(p, (0.0,), (), speed)
+
+
+def assemble_vehicle_fe(p: dict[str, float], bogie_x: tuple[float, ...], car_bodies: tuple[CarBody, ...] = (),
+                        speed: float | None = None) -> BogieFE:
+    """Assemble bogies centred at ``bogie_x`` (m, vehicle frame, from the front) at running speed ``speed`` (m/s).
+
+    DOFs: per bogie its two wheelsets (leading first) and its 6-DOF frame, then 3 DOFs per car body. A bogie
+    listed by a car body has its secondary springs to that body's DOFs; any other to a fixed car body of
+    infinite inertia, whose load (from ``static_wheel_load_N``) is then part of ``gravity_load``. The per-wheel
+    unbalance parameters wheel[i].* apply where given (a model that declares none has none).
+    """
     V = p["speed_m_per_s"] if speed is None else speed
     R = p["wheel_radius_m"]
     omega_s = -V / R
     tau = p["material_retardation_time_s"]
-    ws = [wheelset_fe(p), wheelset_fe(p)]
-    nw = ws[0].n
-    offsets = [0, nw]
-    f0 = 2 * nw
-    n = f0 + 6
+    carried: dict[int, int] = {}  # bogie -> the car body on its secondary springs
+    for c, body in enumerate(car_bodies):
+        for b in body.bogies:
+            if b in carried or not 0 <= b < len(bogie_x):
+                raise ValueError(f"car bodies must carry distinct bogies among 0..{len(bogie_x) - 1}, got "
+                                 f"{[body.bogies for body in car_bodies]}")
+            carried[b] = c
+    n_bogies = len(bogie_x)
+    one = wheelset_fe(p)
+    ws = [one] * (2 * n_bogies)
+    nw = one.n
+    per_bogie = 2 * nw + 6
+    offsets = [b * per_bogie + k * nw for b in range(n_bogies) for k in range(2)]
+    frames = [b * per_bogie + 2 * nw for b in range(n_bogies)]
+    bodies = [n_bogies * per_bogie + 3 * c for c in range(len(car_bodies))]
+    n = n_bogies * per_bogie + 3 * len(car_bodies)
     M, K, C, G, KC = (np.zeros((n, n)) for _ in range(5))
     lay = axle_layout(p)
     a = 0.5 * p["wheelbase_m"]
@@ -380,18 +443,23 @@ def build_bogie_fe(p: dict[str, float], speed: float | None = None) -> BogieFE:
         G[s, s] += omega_s * fe.G1
         if p["rotating_damping"]:
             KC[s, s] += tau * omega_s * fe.KR
-    M[f0:, f0:] = np.diag([p["frame_mass_kg"]] * 3 + [p["frame_roll_inertia_kg_m2"], p["frame_pitch_inertia_kg_m2"],
-                                                      p["frame_yaw_inertia_kg_m2"]])
+    for f0 in frames:
+        M[f0:f0 + 6, f0:f0 + 6] = np.diag([p["frame_mass_kg"]] * 3 + [
+            p["frame_roll_inertia_kg_m2"], p["frame_pitch_inertia_kg_m2"], p["frame_yaw_inertia_kg_m2"]])
+    for c0, body in zip(bodies, car_bodies):
+        M[c0:c0 + 3, c0:c0 + 3] = np.diag([body.mass_kg, body.roll_inertia_kg_m2, body.pitch_inertia_kg_m2])
 
     def spring(d: np.ndarray, k: float, c: float, into: np.ndarray = K) -> None:
-        into[:] += k * np.outer(d, d)
-        C[:] += c * np.outer(d, d)
+        j = np.flatnonzero(d)  # the outer product's other entries are zero
+        into[np.ix_(j, j)] += k * np.outer(d[j], d[j])
+        C[np.ix_(j, j)] += c * np.outer(d[j], d[j])
 
     hf = p["frame_cg_height_above_axle_m"]
     journal_nodes = []
-    prim = {0: ("longitudinal", 0), 1: ("lateral", 1), 2: ("vertical", 2)}
+    prim = {0: "longitudinal", 1: "lateral", 2: "vertical"}
     for k, fe in enumerate(ws):
-        xk = a if k == 0 else -a
+        xk = a if k % 2 == 0 else -a
+        f0 = frames[k // 2]
         for side in (1.0, -1.0):
             j = fe.node_index(side * lay.journal_y)
             journal_nodes.append(offsets[k] + j * DOFS_PER_NODE)
@@ -400,50 +468,71 @@ def build_bogie_fe(p: dict[str, float], speed: float | None = None) -> BogieFE:
             box[1, offsets[k] + fe.y_axle] = 1.0
             box[2, offsets[k] + fe.node_dof(j, UZ)] = 1.0
             fp = _frame_point_rows(n, f0, np.array([xk, side * lay.journal_y, hf]))
-            for comp, (name, _) in prim.items():
+            for comp, name in prim.items():
                 spring(fp[comp] - box[comp], p[f"primary_{name}_stiffness_N_per_m"], p[f"primary_{name}_damping_N_s_per_m"])
     hs = p["secondary_height_above_frame_cg_m"]
-    sec_rows = []
+    fixed_rows = []  # vertical rows of the secondary springs to the fixed car body, per fixed bogie
     K_sec = np.zeros((n, n))
-    for side in (1.0, -1.0):
-        fp = _frame_point_rows(n, f0, np.array([0.0, side * p["secondary_half_spacing_m"], -hs]))
-        sec_rows.append(fp[2])
-        for comp, name in ((0, "longitudinal"), (1, "lateral"), (2, "vertical")):
-            spring(fp[comp], p[f"secondary_{name}_stiffness_N_per_m"], p[f"secondary_{name}_damping_N_s_per_m"], K_sec)
+    for b, f0 in enumerate(frames):
+        sec_rows = []
+        for side in (1.0, -1.0):
+            fp = _frame_point_rows(n, f0, np.array([0.0, side * p["secondary_half_spacing_m"], -hs]))
+            if b in carried:
+                body = car_bodies[carried[b]]
+                fp = fp - _car_body_point_rows(n, bodies[carried[b]], np.array(
+                    [bogie_x[b] - body.x_m, side * p["secondary_half_spacing_m"], body.cg_height_above_secondary_m]))
+            sec_rows.append(fp[2])
+            for comp, name in ((0, "longitudinal"), (1, "lateral"), (2, "vertical")):
+                spring(fp[comp], p[f"secondary_{name}_stiffness_N_per_m"], p[f"secondary_{name}_damping_N_s_per_m"],
+                       K if b in carried else K_sec)
+        if b not in carried:
+            fixed_rows.append((b, sec_rows))
     K += K_sec
 
-    rows = {key: np.zeros((N_WHEELS, n)) for key in ("x", "y", "z", "theta_x", "theta_z")}
+    n_wheels = WHEELS_PER_BOGIE * n_bogies
+    rows = {key: np.zeros((n_wheels, n)) for key in ("x", "y", "z", "theta_x", "theta_z")}
     g_half = p["contact_half_gauge_m"]
-    for i in range(N_WHEELS):
+    wheel_x = np.zeros(n_wheels)
+    for i in range(n_wheels):
         k, ring = divmod(i, 2)  # ring 0 = right (+y), 1 = left (-y)
         fe = ws[k]
         side = 1.0 if ring == 0 else -1.0
         e = side * (g_half - lay.hub_y)
+        wheel_x[i] = bogie_x[k // 2] + (a if k % 2 == 0 else -a)
         for key, row in fe.contact_rows(ring, R, e).items():
             rows[key][i, offsets[k]:offsets[k] + nw] = row
     loads = np.hstack([-rows["z"].T, rows["x"].T, rows["y"].T, rows["theta_z"].T])
     unbalance = np.zeros((n, 2))
     sense = np.sign(omega_s)  # phases count in the direction of rotation; angles about +y = sense * phase
-    for i in range(N_WHEELS):
+    for i in range(n_wheels):
         k, ring = divmod(i, 2)
         w = f"wheel[{i + 1}]."
-        unbalance[offsets[k]:offsets[k] + nw] += ws[k].rotating_unbalance(
-            ring, p[w + "unbalance_kg_m"], sense * p[w + "unbalance_phase_rad"],
-            p[w + "couple_unbalance_kg_m2"], sense * p[w + "couple_unbalance_phase_rad"])
+        if w + "unbalance_kg_m" in p:
+            unbalance[offsets[k]:offsets[k] + nw] += ws[k].rotating_unbalance(
+                ring, p[w + "unbalance_kg_m"], sense * p[w + "unbalance_phase_rad"],
+                p[w + "couple_unbalance_kg_m2"], sense * p[w + "couple_unbalance_phase_rad"])
 
-    # absolute static loads: gravity on every mass plus the car-body load on the secondary springs
+    # absolute static loads: gravity on every mass plus the fixed car body's load on its secondary springs
     rz = np.zeros(n)
     for k, fe in enumerate(ws):
         rz[offsets[k]:offsets[k] + nw] = fe.rigid_translation("z")
-    rz[f0 + 2] = 1.0
-    bogie_mass = float(rz @ M @ rz)
-    P = car_body_load_per_side(p, bogie_mass)
-    gravity_load = GRAVITY_M_PER_S2 * (M @ rz) + P * (sec_rows[0] + sec_rows[1])
+    for f0 in frames:
+        rz[f0 + 2] = 1.0
+    rz[bodies] = 1.0
+    gravity_load = GRAVITY_M_PER_S2 * (M @ rz)
+    for b, sec_rows in fixed_rows:
+        mine = np.zeros(n)
+        mine[b * per_bogie:(b + 1) * per_bogie] = rz[b * per_bogie:(b + 1) * per_bogie]
+        gravity_load = gravity_load + car_body_load_per_side(p, float(mine @ M @ mine)) * (sec_rows[0] + sec_rows[1])
 
-    labels = [f"ws{k + 1}.{lab}" for k, fe in enumerate(ws) for lab in fe.labels] + [f"frame.{d}" for d in FRAME_DOFS]
-    return BogieFE(M=M, K=K, C=C, G=G, KC=KC, loads=loads, rows=rows, wheelsets=ws, offsets=offsets, frame=f0,
+    labels = []
+    for b in range(n_bogies):
+        labels += [f"ws{k + 1}.{lab}" for k in (2 * b, 2 * b + 1) for lab in one.labels]
+        labels += [f"{'frame' if n_bogies == 1 else f'bogie{b + 1}.frame'}.{d}" for d in FRAME_DOFS]
+    labels += [f"car_body{c + 1}.{d}" for c in range(len(car_bodies)) for d in CAR_BODY_DOFS]
+    return BogieFE(M=M, K=K, C=C, G=G, KC=KC, loads=loads, rows=rows, wheelsets=ws, offsets=offsets, frame=frames[0],
                    labels=labels, omega_s=omega_s, gravity_load=gravity_load, journal_nodes=journal_nodes,
-                   K_secondary=K_sec, unbalance=unbalance)
+                   K_secondary=K_sec, unbalance=unbalance, frames=frames, car_bodies=bodies, wheel_x=wheel_x)
 
 
 def static_equilibrium(fe: BogieFE) -> tuple[np.ndarray, np.ndarray]:
@@ -459,7 +548,7 @@ def static_equilibrium(fe: BogieFE) -> tuple[np.ndarray, np.ndarray]:
     KKT = np.block([[fe.K - fe.K_secondary, -Cn.T], [Cn, np.zeros((nc, nc))]])
     sol = np.linalg.solve(KKT, np.concatenate([fe.gravity_load, np.zeros(nc)]))
     q, r = sol[:fe.n], sol[fe.n:]
-    return q, -r[:N_WHEELS]  # r: force on the wheel along +z; compression pushes up
+    return q, -r[:fe.n_wheels]  # r: force on the wheel along +z; compression pushes up
 
 
 # --------------------------------------------------------------------------- modal reduction
@@ -496,17 +585,19 @@ def modal_reduction(M: np.ndarray, K: np.ndarray, loads: np.ndarray, cutoff_Hz: 
 
 
 # --------------------------------------------------------------------------- the model
-class FlexibleBogie:
-    """Flexible-wheelset bogie; ``state['x']`` = [eta, eta'] (reduced coordinates). See the module docstring.
+class ReducedVehicle:
+    """Linear vehicle from an assembled FE (BogieFE), modally reduced; ``state['x']`` = [eta, eta'] (reduced coordinates).
 
-    Force vectors F given to derivative/advance hold either the 4 normal forces [Fz1..4] or all 16
-    inputs [Fz1..4, Fx1..4, Fy1..4, Mz1..4] (N, N m).
+    Force vectors F given to derivative/advance hold either the N normal forces [Fz1..N] or all 4N
+    inputs [Fz1..N, Fx1..N, Fy1..N, Mz1..N] (N, N m); N = ``n_wheels``, from the FE's contact maps.
+    ``F_static`` (N) are the static wheel loads under which state 0 is the static equilibrium.
     """
 
-    def __init__(self, params: dict[str, float]):
-        require_valid(params, numeric_parameter_specs(), "flexible_bogie")
-        self.p = p = dict(params)
-        self.fe = fe = build_bogie_fe(p)
+    def __init__(self, p: dict[str, float], fe: BogieFE, F_static: np.ndarray):
+        self.p = p
+        self.fe = fe
+        self.n_wheels = nwh = fe.n_wheels
+        n_loads = 4 * nwh
         self.unbalanced = bool(np.any(fe.unbalance))
         corrected = np.hstack([fe.loads, fe.unbalance]) if self.unbalanced else fe.loads
         self.reduction = red = modal_reduction(fe.M, fe.K, corrected, p["mode_cutoff_Hz"], bool(p["static_correction"]))
@@ -519,49 +610,53 @@ class FlexibleBogie:
         self.M_reduced = 0.5 * (Mr + Mr.T)
         Minv = np.linalg.inv(self.M_reduced)
         self.A = np.block([[np.zeros((m, m)), np.eye(m)], [-Minv @ Kr, -Minv @ Cr]])
-        self.B = np.vstack([np.zeros((m, N_LOADS)), Minv @ (T.T @ fe.loads)])
+        self.B = np.vstack([np.zeros((m, n_loads)), Minv @ (T.T @ fe.loads)])
         self.omega_s = w = fe.omega_s
         # unbalance: x' = A x + B u + B_unbalance [cos(omega_s t), sin(omega_s t)]
         self.B_unbalance = np.vstack([np.zeros((m, 2)), w * w * (Minv @ (T.T @ fe.unbalance))])
         if self.unbalanced:  # integrated exactly: cos and sin as two more states of a harmonic exosystem
             A_aug = np.block([[self.A, self.B_unbalance], [np.zeros((2, 2 * m)), np.array([[0.0, -w], [w, 0.0]])]])
-            self.integrator = FirstOrderHoldIntegrator(A_aug, np.vstack([self.B, np.zeros((2, N_LOADS))]))
+            self.integrator = FirstOrderHoldIntegrator(A_aug, np.vstack([self.B, np.zeros((2, n_loads))]))
         else:
             self.integrator = FirstOrderHoldIntegrator(self.A, self.B)
         self.n_coordinates = m
-        self.F_static = np.full(N_WHEELS, p["static_wheel_load_N"])
-        self.u_static = np.concatenate([self.F_static, np.zeros(3 * N_WHEELS)])
+        self.F_static = np.asarray(F_static, float)
+        if self.F_static.shape != (nwh,):
+            raise ValueError(f"F_static must have one load per wheel ({nwh}), got shape {self.F_static.shape}")
+        self.u_static = np.concatenate([self.F_static, np.zeros(3 * nwh)])
         self.speed = p["speed_m_per_s"]
         R = p["wheel_radius_m"]
         self.Z, self.X, self.Y = fe.rows["z"] @ T, fe.rows["x"] @ T, fe.rows["y"] @ T
         self.TX, self.TZ = fe.rows["theta_x"] @ T, fe.rows["theta_z"] @ T
-        zero = np.zeros((N_WHEELS, m))
+        zero = np.zeros((nwh, m))
         # y_out = O @ x for x = [eta, eta']: z, vz, vx_slip, vy, omega_z
         self.O = {"z": np.hstack([self.Z, zero]), "vz": np.hstack([zero, self.Z]),
                   "vx_slip": np.hstack([zero, self.X]),
                   "vy": np.hstack([self.omega_s * R * self.TZ, self.Y]),
                   "omega_z": np.hstack([self.omega_s * self.TX, self.TZ])}
         self._O_stacked = np.vstack(list(self.O.values()))
-        self.wheel_offsets = np.array([0.0, 0.0, -p["wheelbase_m"], -p["wheelbase_m"]])
+        self.wheel_offsets = fe.wheel_x - fe.wheel_x[0]  # from the leading wheelset
         self.state = {"x": np.zeros(2 * m)}
 
     def _inputs(self, F: np.ndarray) -> np.ndarray:
         F = np.asarray(F, float)
-        if F.shape == (N_WHEELS,):
-            return np.concatenate([F, np.zeros(3 * N_WHEELS)]) - self.u_static
-        if F.shape == (N_LOADS,):
+        n = self.n_wheels
+        if F.shape == (n,):
+            return np.concatenate([F, np.zeros(3 * n)]) - self.u_static
+        if F.shape == (4 * n,):
             return F - self.u_static
-        raise ValueError(f"force vector must have 4 (Fz) or 16 (Fz, Fx, Fy, Mz) entries, got shape {F.shape}")
+        raise ValueError(f"force vector must have {n} (Fz) or {4 * n} (Fz, Fx, Fy, Mz) entries, got shape {F.shape}")
 
     def wheel_positions(self, t: float) -> np.ndarray:
         return self.p["leading_wheelset_x0_m"] + self.wheel_offsets + self.speed * t
 
     def outputs(self, t: float, x: np.ndarray) -> dict[str, np.ndarray]:
         stacked = self._O_stacked @ x  # one product for every kinematic output
-        out = {key: stacked[k * N_WHEELS:(k + 1) * N_WHEELS] for k, key in enumerate(self.O)}
+        n = self.n_wheels
+        out = {key: stacked[k * n:(k + 1) * n] for k, key in enumerate(self.O)}
         out["x"] = self.wheel_positions(t)
         out["Fz_static"] = self.F_static
-        out["V"] = np.full(N_WHEELS, self.speed)
+        out["V"] = np.full(n, self.speed)
         return out
 
     def spin_phase(self, t: float) -> np.ndarray:
@@ -590,3 +685,15 @@ class FlexibleBogie:
     def full_displacements(self, x: np.ndarray) -> np.ndarray:
         """Physical FE coordinates q (deviation from equilibrium) of state x."""
         return self.reduction.T @ x[:self.n_coordinates]
+
+
+class FlexibleBogie(ReducedVehicle):
+    """Flexible-wheelset bogie under a fixed car body, 4 wheels (see the module docstring); static loads
+    ``static_wheel_load_N`` on every wheel."""
+
+    def __init__(self, params: dict[str, float], n_wheels: int = WHEELS_PER_BOGIE):
+        require_valid(params, numeric_parameter_specs(), "flexible_bogie")
+        if n_wheels != WHEELS_PER_BOGIE:
+            raise ValueError(f"flexible_bogie has {WHEELS_PER_BOGIE} wheels, got n_wheels = {n_wheels!r}")
+        p = dict(params)
+        super().__init__(p, build_bogie_fe(p), np.full(WHEELS_PER_BOGIE, p["static_wheel_load_N"]))
