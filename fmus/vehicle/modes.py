@@ -3,6 +3,7 @@
 * ``wheelset_free_modes``: one flexible wheelset, free-free (no axle boxes, no suspension), not rotating.
 * ``bogie_supported_modes``: the flexible bogie on rigid supports (the four contact points pinned
   vertically), not rotating; the wheelset spin modes appear as rigid-body modes at 0 Hz.
+* ``wagon_supported_modes``: one wagon (two flexible bogies under a rigid car body) on rigid supports.
 * ``rigid_bogie_modes``: the rigid bogie on its suspension (free) and on rigid supports.
 * ``wheel_ring_frequencies``: the wheel alone with its hub clamped: one-nodal-diameter (ring tilt,
   sqrt(k_theta / I_d)) and zero-nodal-diameter (ring axial, sqrt(k_axial / m_ring)).
@@ -199,6 +200,33 @@ def bogie_supported_modes(params: dict | None = None, max_frequency: float = 200
         lead = " + ".join(f"{g} {100 * shares[g]:.0f} %" for g in top if shares[g] > 0.05)
         text = f"{lead}; wheelset {w + 1}: {detail}{phase}" if max(ws_share) > 0.3 else lead
         modes.append(Mode(float(f[k]), text, q, "flexible_bogie_supported"))
+    return modes
+
+
+def wagon_supported_modes(params: dict | None = None, max_frequency: float = 2000.0) -> list[Mode]:
+    """One wagon (fmus.vehicle.wagon_model) with its eight contact points pinned vertically, not rotating.
+
+    Each mode is named by the DOF groups with the largest shares of its kinetic energy: the car body's
+    bounce, roll and pitch, each bogie's frame DOFs and each wheelset.
+    """
+    from fmus.vehicle.flexible_bogie_model import CAR_BODY_DOFS, FRAME_DOFS
+    from fmus.vehicle.wagon_model import build_wagon_fe, resolve_wagon_parameters
+
+    p = resolve_wagon_parameters({}) if params is None else params
+    fe = build_wagon_fe(p, speed=0.0)
+    f, Phi = _eig(fe.K, fe.M, _null_space(fe.rows["z"]))
+    names = {"x": "longitudinal", "y": "lateral", "z": "bounce", "roll": "roll", "pitch": "pitch", "yaw": "yaw"}
+    groups = {f"car body {names[d]}": np.array([fe.car_bodies[0] + k]) for k, d in enumerate(CAR_BODY_DOFS)}
+    for b, f0 in enumerate(fe.frames):
+        groups |= {f"bogie {b + 1} frame {names[d]}": np.array([f0 + k]) for k, d in enumerate(FRAME_DOFS)}
+    for k, (ws, off) in enumerate(zip(fe.wheelsets, fe.offsets)):
+        groups[f"wheelset {k + 1}"] = np.arange(off, off + ws.n)
+    modes = []
+    for k in np.flatnonzero(f <= max_frequency):
+        shares = _shares(Phi[:, k], fe.M, groups)
+        top = [g for g in sorted(shares, key=shares.get, reverse=True)[:3] if shares[g] > 0.05]
+        modes.append(Mode(float(f[k]), " + ".join(f"{g} {100 * shares[g]:.0f} %" for g in top), Phi[:, k],
+                          "wagon_supported"))
     return modes
 
 
