@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-MODELS = ("flexible_bogie", "rigid_bogie")
+MODELS = ("flexible_bogie", "rigid_bogie", "wagon")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -17,7 +17,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-frequency", type=float, default=1000.0, metavar="HZ",
                         help="list modes up to this frequency (default 1000 Hz)")
     parser.add_argument("--parameter-set", default="default",
-                        help="flexible_bogie parameter set: default, manchester, worn_wheels")
+                        help="flexible_bogie (and the wagon's bogies) parameter set: default, manchester, worn_wheels")
     parser.add_argument("--set", dest="params", action="append", default=[], metavar="NAME=VALUE",
                         help="override a numeric model parameter, e.g. web_thickness_m=0.03 (repeatable)")
     parser.add_argument("--speed", type=float, metavar="M_PER_S",
@@ -28,10 +28,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _parameters(args) -> dict:
     from fmus.vehicle.flexible_bogie_model import parameter_set
     from fmus.vehicle.rigid_bogie_model import freight_bogie_rigid_parameters
+    from fmus.vehicle.wagon_model import resolve_wagon_parameters
 
     model = getattr(args, "model", "flexible_bogie")
-    p = parameter_set(getattr(args, "parameter_set", "default")) if model == "flexible_bogie" \
-        else freight_bogie_rigid_parameters()
+    named = getattr(args, "parameter_set", "default")
+    if model == "flexible_bogie":
+        p = parameter_set(named)
+    elif model == "wagon":
+        p = resolve_wagon_parameters({"parameter_set": named})
+    else:
+        p = freight_bogie_rigid_parameters()
     for item in getattr(args, "params", None) or []:
         if "=" not in item:
             raise ValueError(f"--set {item!r}: expected NAME=VALUE")
@@ -69,6 +75,12 @@ def run(args) -> int:
         if speed is not None:
             sections.append((f"reduced bogie running at {speed:g} m/s (wheels free, gyroscopic, damped)",
                              vm.running_modes(p, speed, fmax)))
+    elif model == "wagon":
+        if getattr(args, "plot", None):
+            print("error: --plot draws wheelset and rigid-bogie shapes; it has no wagon view")
+            return 2
+        sections = [("one wagon on rigid supports (contact points pinned vertically, not rotating)",
+                     vm.wagon_supported_modes(p, fmax))]
     else:
         all_modes = vm.rigid_bogie_modes(p, fmax)
         sections = [("rigid bogie on its suspension", [m for m in all_modes if m.system == "rigid_bogie_free"]),

@@ -85,3 +85,17 @@ def test_running_modes_are_damped_and_split_by_the_spin(capsys):
 
     slow, fast = one_nd(1e-3), one_nd(120 / 3.6)
     assert len(slow) == len(fast) >= 4 and np.abs(fast - slow).max() > 0.5  # Hz
+
+
+def test_wagon_modes_listed_and_plot_refused(capsys, tmp_path):
+    """--model wagon lists the car body's modes at the frequencies of fmus.vehicle.modes.wagon_supported_modes
+    (checked against the lumped estimate in test_wagon.py) and the bogie frames' own; --plot has no wagon view."""
+    from fmus.vehicle.modes import wagon_supported_modes
+
+    assert cli.run(parse("--model", "wagon", "--max-frequency", "12")) == 0
+    lines = hz_lines(capsys.readouterr().out)
+    bounce = next(m.frequency_Hz for m in wagon_supported_modes(max_frequency=12) if m.description.startswith("car body bounce"))
+    assert any("car body bounce" in line and abs(f - bounce) < 0.006 for f, line in lines)
+    assert any("bogie 1 frame pitch" in line for _, line in lines)
+    assert cli.run(parse("--model", "wagon", "--plot", str(tmp_path))) == 2
+    assert "no wagon view" in capsys.readouterr().out
