@@ -48,7 +48,7 @@ WHEELS_PER_WAGON = 8
 def wheel_count_problem(n: int) -> str | None:
     """None if the wagon can have ``n`` wheels (a positive multiple of 8: n / 8 wagons), else why not."""
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < WHEELS_PER_WAGON or n % WHEELS_PER_WAGON:
-        return f"the wagon has {WHEELS_PER_WAGON} wheels per wagon: n_wheels must be a positive multiple of 8, got {n!r}"
+        return f"a wagon has {WHEELS_PER_WAGON} wheels: a positive multiple of 8 (one or more wagons), not {n!r}"
     return None
 
 

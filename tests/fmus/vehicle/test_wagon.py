@@ -4,10 +4,14 @@ References named per test: the weight of the wagon summed by hand from its param
 of the wheelset geometry, the lumped masses); the lumped car body on the secondary springs in series with the
 primary springs (f = sqrt(k_eff / m) / 2 pi for bounce, sqrt(k_eff a^2 / I_pitch) / 2 pi for pitch); the
 flexible_bogie model under its fixed car body (tests/fmus/vehicle/test_flexible_bogie.py verifies it); the
-superposition of two independent wagons; the wheel positions of the Sgns-type geometry by hand.
+superposition of two independent wagons; the wheel positions of the Sgns-type geometry by hand; for the FMU,
+fmpy's validator and the FMI-free model it wraps.
 """
+import fmpy
 import numpy as np
 import pytest
+from fmpy.fmi2 import FMU2Slave
+from fmpy.validation import validate_fmu
 
 from fmus.vehicle.flexible_bogie_model import GRAVITY_M_PER_S2, FlexibleBogie, parameter_set
 from fmus.vehicle.modes import wagon_supported_modes
@@ -173,3 +177,44 @@ def test_adapter_factory_takes_the_wheel_count_and_the_bogie_parameter_sets():
     assert make_model(default_parameters(), 16).n_wheels == 16
     manchester = make_model(default_parameters() | {"parameter_set": "manchester"})
     np.testing.assert_allclose(manchester.F_static - base.F_static, 2 * 815.0 * GRAVITY_M_PER_S2 / 8, rtol=1e-9)
+
+
+def test_fmu_has_eight_wheels_validates_and_steps_as_the_model():
+    """The built FMU (default structure: 8 wheels) passes fmpy's validator, declares wheel[1..8] ports only, and
+    its outputs after steps with random inputs are the FMI-free model's (held inputs, the FMI default)."""
+    from fmus.build import ensure_built
+
+    path = ensure_built(["wagon"])["wagon"][0]
+    assert validate_fmu(str(path)) == []
+    md = fmpy.read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    assert {f"wheel[{i}].{k}" for i in range(1, 9) for k in ("Fz", "Fx", "Fy", "Mz", "x", "z", "omega_z")} <= set(vr)
+    assert not any(name.startswith("wheel[9]") for name in vr)
+    model = make_model(default_parameters())
+    inputs = [vr[f"wheel[{i}].{k}"] for k in ("Fz", "Fx", "Fy", "Mz") for i in range(1, 9)]
+    names = [v.name for v in md.modelVariables if v.causality == "output"]
+    outputs = [vr[n] for n in names]
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(str(path)),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="wagon")
+    fmu.instantiate()
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        rest = dict(zip(names, fmu.getReal(outputs)))
+        np.testing.assert_allclose([rest[f"wheel[{i}].Fz_static"] for i in range(1, 9)], model.F_static, rtol=1e-12)
+        rng = np.random.default_rng(3)
+        h = 1e-4
+        for k in range(20):
+            u = model.u_static + rng.normal(0.0, 1e3, 32)
+            fmu.setReal(inputs, list(u))
+            fmu.doStep(k * h, h)
+            model.advance(k * h, h, u, u)
+        got = dict(zip(names, fmu.getReal(outputs)))
+        out = model.outputs(20 * h, model.state["x"])
+        for key in ("x", "z", "vz", "vy", "omega_z"):
+            np.testing.assert_allclose([got[f"wheel[{i}].{key}"] for i in range(1, 9)], out[key], rtol=1e-12,
+                                       atol=1e-12 * np.max(np.abs(out[key])))
+        fmu.terminate()
+    finally:
+        fmu.freeInstance()
