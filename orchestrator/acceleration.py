@@ -62,11 +62,16 @@ class IQNILS(NoAcceleration):
 
     With V = [r_k - r_(k-1), ...] and W = [H(x_k) - H(x_(k-1)), ...], the next iterate is
     x_(k+1) = H(x_k) + W c, c = argmin ||V c + r_k||. Columns of the last ``reuse`` time steps are
-    kept; columns that make V nearly rank-deficient are dropped (QR filter, relative tolerance eps).
+    kept; columns that make V nearly rank-deficient are dropped (QR2 filter of Haelterman et al. 2016,
+    relative tolerance eps: a column is kept only if at least eps of its norm is new). eps bounds how much
+    a residual outside the columns' span is amplified (about 1/eps per column): with eps = 1e-10, columns
+    from many steps of steady running (nearly one direction) turned the first residual of a new event,
+    the wagon's fifth wheel entering the dip, into a 1e9 N iterate; 1e-2 (the limit preCICE's tutorials
+    use with QR2) keeps it bounded and saves iterations on every scenario (issue 15).
     The first iteration of a step without any columns is a constant relaxation omega0.
     """
 
-    def __init__(self, omega0: float, reuse: int = 8, eps: float = 1e-10):
+    def __init__(self, omega0: float, reuse: int = 8, eps: float = 1e-2):
         self.omega0, self.reuse, self.eps = omega0, reuse, eps
         self.relaxation = omega0
         self._steps: list[tuple[list[np.ndarray], list[np.ndarray]]] = []  # past steps' (V cols, W cols)

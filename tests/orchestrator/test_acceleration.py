@@ -68,3 +68,26 @@ def test_all_columns_vanishing_falls_back_to_the_plain_fixed_point():
     x, Hx = np.ones(3), np.full(3, 2.0)
     acc.update(x, Hx)
     assert np.array_equal(acc.update(x, Hx), Hx)  # the same residual again: a zero difference column
+
+
+def test_nearly_dependent_history_cannot_amplify_a_new_residual_direction():
+    # Reference: the least-squares definition. Past steps' columns all lie along e1 but for 1e-9 noise
+    # (steady running); a new residual along e2 then has a least-squares coefficient of order 1/noise on
+    # the noise direction unless the filter drops those columns. The filter must bound the update by
+    # about 1/eps times the residual (the wagon scenario's 1e9 N iterate with eps = 1e-10).
+    rng = np.random.default_rng(7)
+    n = 8
+    acc = IQNILS(0.5, reuse=8)
+    e1 = np.eye(n)[0]
+    for _ in range(8):
+        acc.begin_step()
+        x = np.zeros(n)
+        for k in range(3):
+            Hx = (1.0 + k) * e1 + 1e-9 * rng.normal(size=n)
+            x = acc.update(x, Hx)
+        acc.end_step()
+    acc.begin_step()
+    r = np.eye(n)[1]
+    x_next = acc.update(np.zeros(n), r)
+    assert np.linalg.norm(x_next - r) <= 10.0 / acc.eps * np.linalg.norm(r)
+    assert np.linalg.norm(x_next) < 1e3
