@@ -6,11 +6,12 @@ Topics (docs/logging.md conventions: log_time = publish_time = T0 + simulation t
 - ``/scene/track`` (foxglove.SceneUpdate, once, at the initial point): rails, sleepers, a ground grid
   under the whole travelled track, and a red marker over each rail irregularity (the crack) with a
   label above the scene, beside the rail, in frame ``world``.
-- ``/scene/vehicle`` (foxglove.SceneUpdate, once): the bogie frame and the wheelsets (semi-transparent,
+- ``/scene/vehicle`` (foxglove.SceneUpdate, once): the bogie frames and the wheelsets (semi-transparent,
   so that the force arrows show through), frame-locked to their TF frames, and a legend above the
-  bogie that explains the arrows' scale and colours.
-- ``/tf`` (foxglove.FrameTransforms, every ``every_s`` of simulated time): ``world`` -> ``bogie``,
-  ``world`` -> ``wheelset_k``. Wheelsets translate with the wheel positions, bounce and roll with
+  leading bogie that explains the arrows' scale and colours.
+- ``/tf`` (foxglove.FrameTransforms, every ``every_s`` of simulated time): ``world`` -> ``bogie`` (the
+  leading bogie: wheelsets 1 and 2), ``world`` -> ``bogie_b`` for further bogies (b = 2, ...: a wagon's
+  trailing bogie, wheelsets 2b - 1 and 2b), ``world`` -> ``wheelset_k``. Wheelsets translate with the wheel positions, bounce and roll with
   their contact-point heights and spin at v/r about their axles.
 - ``/scene/contact`` (foxglove.SceneUpdate, same instants, frame ``world``): under each wheel a short
   piece of rail head at the rail's height, and the contact-force arrow drawn up from it: length
@@ -32,7 +33,7 @@ Scene axes (Foxglove/ROS): x along the track (m, the models' x), y to the left, 
 (right) at y = -half gauge, even ones (left) at +half gauge. Heights are tens of micrometres, so they
 are drawn magnified by ``vertical_scale`` (default 1000: 10 um -> 1 cm), measured from the initial
 static equilibrium for the wheels and the rails alike, so that a wheel sits on its rail head; the
-factor is in each entity's metadata and in the labels. The bogie pose is the mean of the wheelset
+factor is in each entity's metadata and in the labels. A bogie's pose is the mean of its wheelset
 poses (bounce, pitch, roll): the vehicle FMU outputs only contact-point kinematics, so the primary
 suspension deflection is not drawn.
 
@@ -72,7 +73,7 @@ from foxglove.messages import (
 
 from orchestrator.observers import Observer, PortInfo, RunInfo
 
-N_WHEELS = 4
+WHEELS_PER_BOGIE = 4  # two wheelsets; also the wheel count assumed when a run has no wheel[i].x outputs
 RAIL_HEIGHT_M = 0.172  # UIC60
 RAIL_HEAD_WIDTH_M = 0.072
 SLEEPER_SIZE_M = (0.25, 2.6, 0.22)
@@ -232,7 +233,7 @@ def wheel_count(info: RunInfo) -> int:
         while f"wheel[{n + 1}].x" in names:
             n += 1
         best = max(best, n)
-    return best or N_WHEELS
+    return best or WHEELS_PER_BOGIE
 
 
 def _find(info: RunInfo, n_wheels: int, *ports: str) -> tuple[str, list[int]] | None:
@@ -312,6 +313,9 @@ class SceneObserver(Observer):
             return
         lt = self.t0 + t_ns
         if not self._track_written:
+            if self._vehicle is not None:  # the ground under the whole vehicle, however long (a wagon: 16 m)
+                name, idx = self._vehicle
+                self.geometry.x_min_m = min(self.geometry.x_min_m, float(np.min(values[name][1][idx[:self.n]])) - 3.0)
             self._track.log(self.track_scene(lt), log_time=lt)
             self._vehicle_scene.log(self.vehicle_scene(lt), log_time=lt)
             self._track_written = True
@@ -403,15 +407,15 @@ class SceneObserver(Observer):
         g = self.geometry
         meta = self._meta()
         frame_color = _color(0.2, 0.35, 0.6, 0.6)
-        frame = _entity(lt, "bogie", "bogie_frame", True, meta, cubes=[
+        frames = [_entity(lt, frame_id, frame_id.replace("bogie", "bogie_frame"), True, meta, cubes=[
             _cube(0.0, side * g.half_gauge_m, 0.0, g.wheelbase_m + 0.9, 0.16, 0.3, frame_color) for side in (-1, 1)
-        ] + [_cube(0.0, 0.0, 0.0, 0.3, 2 * g.half_gauge_m, 0.25, frame_color)])
+        ] + [_cube(0.0, 0.0, 0.0, 0.3, 2 * g.half_gauge_m, 0.25, frame_color)]) for frame_id in self._bogie_frames()]
         legend = (f"contact force arrows: {self.arrow_static_m:g} m = static load {g.static_load_N * 1e-3:.0f} kN, "
                   f"+-{self.arrow_m_per_N * 10e3:.2g} m per +-10 kN\ndark grey at it, red above, blue below "
                   f"(full at +-{ARROW_FULL_COLOUR_N * 1e-3:g} kN); "
                   f"heights x{self.vertical_scale:g} from the static equilibrium")
         # over the bogie and clear of the crack label (CRACK_LABEL_HEIGHT_M) when the bogie passes the crack
-        entities = [frame, _entity(lt, "bogie", "legend", True, meta, texts=[_text(0.0, 0.0, 1.1, legend, 13.0)])]
+        entities = frames + [_entity(lt, "bogie", "legend", True, meta, texts=[_text(0.0, 0.0, 1.1, legend, 13.0)])]
         wheel_color, axle_color, mark_color = _color(0.3, 0.3, 0.32, 0.35), _color(0.5, 0.5, 0.52), _color(1.0, 0.85, 0.1)
         d = 2 * g.wheel_radius_m
         for k in range(1, self.n // 2 + 1):
@@ -444,13 +448,21 @@ class SceneObserver(Observer):
         for k, (xw, zw, roll, spin) in enumerate(poses):
             out.append(FrameTransform(timestamp=ts, parent_frame_id="world", child_frame_id=f"wheelset_{k + 1}",
                                       translation=Vector3(x=xw, y=0.0, z=zw), rotation=_quat(roll=roll, pitch=spin)))
-        (x1, z1, _, _), (x2, z2, _, _) = poses[0], poses[-1]
-        # pitch about +y: the leading (wheelset 1, larger x) end lower means a positive rotation about +y
-        pitch = math.atan2(z2 - z1, x1 - x2) if x1 != x2 else 0.0
-        out.append(FrameTransform(timestamp=ts, parent_frame_id="world", child_frame_id="bogie",
-                                  translation=Vector3(x=0.5 * (x1 + x2), y=0.0, z=sum(p[1] for p in poses) / len(poses) + 0.25),
-                                  rotation=_quat(roll=sum(p[2] for p in poses) / len(poses), pitch=pitch)))
+        per_bogie = max(len(poses) // len(self._bogie_frames()), 1)
+        for b, frame_id in enumerate(self._bogie_frames()):
+            own = poses[b * per_bogie:(b + 1) * per_bogie]
+            (x1, z1, _, _), (x2, z2, _, _) = own[0], own[-1]
+            # pitch about +y: the leading (wheelset 1, larger x) end lower means a positive rotation about +y
+            pitch = math.atan2(z2 - z1, x1 - x2) if x1 != x2 else 0.0
+            out.append(FrameTransform(timestamp=ts, parent_frame_id="world", child_frame_id=frame_id,
+                                      translation=Vector3(x=0.5 * (x1 + x2), y=0.0, z=sum(p[1] for p in own) / len(own) + 0.25),
+                                      rotation=_quat(roll=sum(p[2] for p in own) / len(own), pitch=pitch)))
         return FrameTransforms(transforms=out)
+
+    def _bogie_frames(self) -> list[str]:
+        """TF frames of the bogies, two wheelsets each from the front: ``bogie`` (the leading one, which the
+        layout's 3D view follows), then ``bogie_2``, ``bogie_3``, ... (a wagon's trailing bogie, further wagons)."""
+        return ["bogie"] + [f"bogie_{b}" for b in range(2, self.n // WHEELS_PER_BOGIE + 1)]
 
     def arrow_length(self, F: float, F_static: float) -> float:
         """Drawn length (m) of a force F (N): arrow_static_m at the static load, arrow_m_per_N per newton off it."""

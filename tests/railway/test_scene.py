@@ -15,7 +15,7 @@ from orchestrator.execution import run_scenario
 from railway.layout import check_layout, layout_signals, layout_topics, load_layout, write_layout
 from orchestrator.mcap_log import McapObserver
 from orchestrator.observers import MemoryObserver
-from orchestrator.scenario import load_scenario
+from orchestrator.scenario import DEFAULT_SCENARIO, load_scenario
 from railway.scene import SceneObserver
 
 STOP = 0.03
@@ -234,3 +234,26 @@ def test_shipped_layout_is_consistent_and_reads_what_a_run_logs(scene_log, tmp_p
     assert table == "/cosim/log/history.lines" and "lines" in fields["/cosim/log/history"]
     out = write_layout(tmp_path)
     assert json.loads(out.read_text()) == doc
+
+
+def test_a_wagon_has_a_frame_per_bogie_and_ground_under_its_whole_length(tmp_path, built_fmus):
+    """wagon.toml (8 wheels): TF frames bogie (wheelsets 1, 2) and bogie_2 (wheelsets 3, 4), each at the mean x
+    of its wheelsets as the vehicle outputs them; reference for the positions: the wagon's documented layout,
+    wheelsets at 0, -1.8, -14.2, -16.0 m at t = 0 (Sgns-type: wheelbase 1.8 m, bogie centres 14.2 m apart).
+    The rails reach 3 m behind the rear wheelset."""
+    path = tmp_path / "wagon.mcap"
+    scenario = load_scenario(DEFAULT_SCENARIO.parent / "wagon.toml", stop_time=0.004)
+    mcap = McapObserver(path)
+    memory = MemoryObserver()
+    run_scenario(scenario, [mcap, SceneObserver(mcap, scenario, every_s=1e-3), memory])
+    msgs = _scene_messages(path)
+    x = np.array([memory.series("vehicle", f"wheel[{i}].x")[0] for i in range(1, 9)])
+    np.testing.assert_allclose(x, [0, 0, -1.8, -1.8, -14.2, -14.2, -16.0, -16.0], atol=1e-12)
+    frames = {f.child_frame_id: f for f in msgs["/tf"][0][2].transforms}
+    assert set(frames) == {"bogie", "bogie_2"} | {f"wheelset_{k}" for k in range(1, 5)}
+    assert frames["bogie"].translation.x == pytest.approx(-0.9)
+    assert frames["bogie_2"].translation.x == pytest.approx(-15.1)
+    ids = {e.id: e.frame_id for e in msgs["/scene/vehicle"][0][2].entities}
+    assert ids["bogie_frame"] == "bogie" and ids["bogie_frame_2"] == "bogie_2"
+    rails = [c for e in msgs["/scene/track"][0][2].entities for c in e.cubes if c.size.x > 10]
+    assert rails and min(c.pose.position.x - c.size.x / 2 for c in rails) <= -19.0 + 1e-9
