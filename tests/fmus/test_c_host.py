@@ -104,6 +104,35 @@ def check_vehicle(run: Run, params):
         assert np.max(np.abs(run.series(f"wheel[{i}].vz"))) < 1e-9
 
 
+def check_wagon(run: Run, params):
+    """Kinematics of a Sgns-type wagon (task data: wheelbase 1.8 m, bogie centres 14.2 m apart): wheelsets at
+    x0, x0 - 1.8, x0 - 14.2, x0 - 16.0 m moving at v; statics: at rest under the paper's 230 kN axle load (the
+    default car-body mass is chosen for it, rounded to 100 kg: 1e-4) the wagon stays in equilibrium."""
+    t = run.rows[:, 0]
+    v = params["speed_m_per_s"]
+    for i, x0 in enumerate((0.0, 0.0, -1.8, -1.8, -14.2, -14.2, -16.0, -16.0), start=1):
+        np.testing.assert_allclose(run.series(f"wheel[{i}].x"), x0 + v * t, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(run.series(f"wheel[{i}].Fz_static"), F_STATIC, rtol=1e-4)
+        assert np.max(np.abs(run.series(f"wheel[{i}].z"))) < 1e-12
+        assert np.max(np.abs(run.series(f"wheel[{i}].vz"))) < 1e-9
+
+
+def wagon_static_inputs() -> dict[str, float]:
+    """wheel[i].Fz at the wagon's own static loads (its inputs' start value is the paper's 115 kN, which its
+    rounded default mass misses by 1 N), so that check_wagon can ask for rest to 1e-12 m."""
+    from fmus.vehicle.wagon_fmu import default_parameters, make_model
+
+    return {f"wheel[{i}].Fz": float(F) for i, F in enumerate(make_model(default_parameters()).F_static, start=1)}
+
+
+def wheels_of(run: Run, port: str) -> range:
+    """1..N: the wheel indices of the FMU's ``port`` outputs (e.g. "rail[{i}].z")."""
+    n = 0
+    while port.format(i=n + 1) in run.outputs:
+        n += 1
+    return range(1, n + 1)
+
+
 def track_deflection(name, params) -> float:
     """Static rail deflection under one wheel load: F/k over a sleeper for the lumped and discrete tracks
     (reference data §1 and §3: the support sets are chosen to give 2.03e8 N/m there), and for the beam on
@@ -120,7 +149,7 @@ TRACK_RTOL = {"lumped_periodic": 1e-9, "winkler": 1e-3, "discrete_beam": 5e-3, "
 
 def check_track(name):
     def check(run: Run, params):
-        for i in range(1, 5):
+        for i in wheels_of(run, "rail[{i}].z"):
             np.testing.assert_allclose(run.series(f"rail[{i}].z"), track_deflection(name, params),
                                        rtol=TRACK_RTOL[name])
             assert np.max(np.abs(run.series(f"rail[{i}].vz"))) < 1e-9  # at rest
@@ -130,7 +159,7 @@ def check_track(name):
 def check_contact(run: Run, params):
     """At rest the contact force equals the static load (the closure is fixed at initialisation, interface
     contract), and the Hertz peak pressure is p0 = 3F / (2 pi a b) (Johnson, Contact Mechanics, eq. 4.48)."""
-    for i in range(1, 5):
+    for i in wheels_of(run, "wheel[{i}].Fz"):
         f = run.series(f"wheel[{i}].Fz")
         np.testing.assert_allclose(f, F_STATIC, rtol=1e-12)
         a, b = run.series(f"wheel[{i}].a"), run.series(f"wheel[{i}].b")
@@ -141,6 +170,7 @@ def check_contact(run: Run, params):
 CASES = {
     "flexible_bogie": (None, check_vehicle),
     "rigid_bogie": (None, check_vehicle),
+    "wagon": (wagon_static_inputs, check_wagon),
     "lumped_periodic": (TRACK_INPUTS, check_track("lumped_periodic")),
     "discrete_beam": (TRACK_INPUTS, check_track("discrete_beam")),
     "lumped_modal": (TRACK_INPUTS, check_track("lumped_modal")),
@@ -158,6 +188,7 @@ def test_every_builtin_fmu_has_a_case():
 def test_runs_in_a_c_host_with_a_clean_environment(c_host, built_fmus, tmp_path, name):
     assert host_loader.has_loader(built_fmus[name]), "the build did not give this FMU the host loader"
     inputs, check = CASES[name]
+    inputs = inputs() if callable(inputs) else inputs
     run = run_in_c_host(c_host, built_fmus[name], tmp_path / name, inputs)
     assert run.returncode == 0, run.stderr  # every call returned fmi2OK, every output finite, clean exit
     assert run.rows.shape == (N_STEPS + 1, 1 + len(run.outputs))
@@ -165,6 +196,18 @@ def test_runs_in_a_c_host_with_a_clean_environment(c_host, built_fmus, tmp_path,
     # the loader forwards: the Python host computes the same numbers, bit for bit (one BLAS thread in both:
     # the loader sets it where the host did not, as this process has)
     np.testing.assert_array_equal(run.rows, run_in_fmpy(built_fmus[name], inputs))
+
+
+@pytest.mark.parametrize("name", ["lumped_modal", "hertz"])
+def test_eight_wheel_builds_run_in_a_c_host(c_host, tmp_path, name):
+    """The same checks for FMUs built for 8 wheels (a wagon's): wheel pairs 12 m apart, each alone on its rail."""
+    (fmu, _), = build.ensure_built([build.structured(name, {"wheels": 8})]).values()
+    inputs = {f"wheel[{i}].x": 12.0 * ((i - 1) // 2) for i in range(1, 9)} if name != "hertz" else None
+    run = run_in_c_host(c_host, fmu, tmp_path / name, inputs)
+    assert run.returncode == 0, run.stderr
+    assert len(wheels_of(run, "rail[{i}].z" if inputs else "wheel[{i}].Fz")) == 8
+    CASES[name][1](run, build.adapter_module(name).default_parameters())
+    np.testing.assert_array_equal(run.rows, run_in_fmpy(fmu, inputs))
 
 
 def test_environment_variable_chooses_the_interpreter(c_host, built_fmus, tmp_path):
