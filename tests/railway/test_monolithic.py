@@ -10,7 +10,7 @@ import fmpy
 import numpy as np
 import pytest
 
-from fmus.build import FMU_SPECS
+from fmus.build import FMU_SPECS, structured, wheel_count
 from orchestrator.cli import main
 from orchestrator.scenario import DEFAULT_SCENARIO, load_scenario
 from railway.monolithic import MonolithicSystem, fmu_parameters
@@ -27,10 +27,21 @@ PASS_THE_DIP = ["fmus.vehicle.parameters.leading_wheelset_x0_m=1.5"]
 def test_every_block_has_exactly_its_fmus_ports_and_parameters(built_fmus, name):
     md = fmpy.read_model_description(str(built_fmus[name]), validate=False)
     ports = {c: [v.name for v in md.modelVariables if v.causality == c] for c in ("input", "output")}
-    block = make_block(FMU_SPECS[name].role, name, {})
+    block = make_block(FMU_SPECS[name].role, name, {}, wheel_count(FMU_SPECS[name]))  # each FMU's default count
     assert block.input_names == ports["input"]
     assert block.output_names == ports["output"]
     assert set(fmu_parameters(name)) == {v.name for v in md.modelVariables if v.causality == "parameter"}
+
+
+@pytest.mark.parametrize("name", ["lumped_modal", "discrete_beam", "hertz"])
+def test_blocks_for_eight_wheels_have_the_eight_wheel_fmus_ports(name):
+    from fmus.build import ensure_built
+
+    (path, _), = ensure_built([structured(name, {"wheels": 8})]).values()
+    md = fmpy.read_model_description(str(path), validate=False)
+    block = make_block(FMU_SPECS[name].role, name, {}, 8)
+    assert block.input_names == [v.name for v in md.modelVariables if v.causality == "input"]
+    assert block.output_names == [v.name for v in md.modelVariables if v.causality == "output"]
 
 
 def test_the_reference_assembles_what_the_scenario_connects():
@@ -95,3 +106,17 @@ def test_verify_cli_reports_and_gates_the_creep_forces(capsys):
     assert "max_Fx_error=" in out.out and "max_Fy_error=" in out.out and "max_Mz_error=" in out.out
     assert main([*args, "--creep-tol", "1e-12"]) == 5
     assert "creep tol" in capsys.readouterr().err
+
+
+def test_the_wagon_verifies_within_one_percent():
+    """wagon.toml (8 wheels) with its trailing bogie 0.3 m before the dip (leading wheelset at 15.7 m), passed at
+    0.018 s: every wheel's normal force within 1 % of the static load of the monolithic reference (issue 15).
+    The track is lumped_periodic: the subject is the wheel count and the wagon, not the track (wagon.toml's
+    lumped_modal verifies too: the closing note of issue 15)."""
+    scenario = load_scenario(DEFAULT_SCENARIO.parent / "wagon.toml", stop_time=0.04, track="lumped_periodic",
+                             overrides=["fmus.vehicle.parameters.leading_wheelset_x0_m=15.7"])
+    result = verify(scenario)
+    print(result.line())
+    assert result.reference_forces.shape[1] == 8
+    assert result.max_force_error < 0.01
+    assert np.min(result.reference_forces[:, 4]) < 114e3  # wheel 5, the trailing bogie's, passes the dip
