@@ -3,6 +3,7 @@
 References: fmpy's own validator; bit-identity of a rolled-back FMU; the static rail deflection F/K of
 each model (computed from its FMI-free static stiffness) as the level the coupled run must hold.
 """
+import re
 import shutil
 
 import fmpy
@@ -114,3 +115,39 @@ def test_track_fmu_given_by_path_runs_the_same(fmu_paths, tmp_path):
     for port in ("rail[1].z", "rail[3].vz"):
         assert np.array_equal(by_name.series("track", port), by_path.series("track", port))
     assert np.array_equal(by_name.series("wheel_rail", "wheel[1].Fz"), by_path.series("wheel_rail", "wheel[1].Fz"))
+
+
+# what a wagon (16 m long) needs of each beam track over 0.02 s, as their refusals name it (docs/track_models.md)
+WAGON_TRACK_SETTINGS = {"discrete_beam": ["track_start_x_m=-23.4", "n_bays=52"],
+                        "winkler": ["track_start_x_m=-23", "track_length_m=31"],
+                        "discrete_beam_window": ["n_bays=52"]}
+
+
+@pytest.mark.parametrize("track", TRACKS)
+def test_wagon_scenario_runs_with_each_track_from_the_cli(track, capsys):
+    """railcosim run wagon.toml --track NAME: the slot keeps its 8 wheels; every wheel's force near the static
+    load (wheel 5 too: the trailing bogie is coupled, not left at its start value)."""
+    from orchestrator.cli import main
+    from orchestrator.scenario import DEFAULT_SCENARIO
+
+    sets = [f"fmus.track.parameters.{s}" for s in WAGON_TRACK_SETTINGS.get(track, [])]
+    args = ["run", str(DEFAULT_SCENARIO.parent / "wagon.toml"), "--track", track, "--stop-time", "0.02",
+            "--set", "log.enabled=false", "--no-progress"] + [a for s in sets for a in ("--set", s)]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "200 steps" in out
+    for i in (1, 5, 8):
+        low = float(re.search(rf"wheel_rail\.wheel\[{i}\]\.Fz min: (\S+)", out).group(1))
+        high = float(re.search(rf"wheel_rail\.wheel\[{i}\]\.Fz max: (\S+)", out).group(1))
+        assert 105e3 < low <= high < 125e3
+
+
+def test_wagon_on_a_beam_too_short_is_refused_naming_the_parameter(capsys):
+    from orchestrator.cli import main
+    from orchestrator.scenario import DEFAULT_SCENARIO
+
+    code = main(["run", str(DEFAULT_SCENARIO.parent / "wagon.toml"), "--track", "discrete_beam", "--stop-time",
+                 "0.001", "--set", "log.enabled=false", "--no-progress"])
+    err = capsys.readouterr().err
+    # the wheels' positions reach the track at its first step: an FMU's refusal (exit 4), named and explained
+    assert code == 4 and "n_bays >= 72" in err and "track_start_x_m = -23.4" in err and "Traceback" not in err
