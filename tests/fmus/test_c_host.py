@@ -30,6 +30,8 @@ K_SLEEPER = 2.03e8  # [N/m] the paper's track stiffness over a sleeper (referenc
 # wheels 1, 2 over the sleeper at x = 0 and 3, 4 twenty sleepers on, far enough (1/beta = 0.63 m) not to
 # add to the deflection under 1, 2: each rail then carries one static load at each place
 TRACK_INPUTS = {"wheel[1].x": 0.0, "wheel[2].x": 0.0, "wheel[3].x": 12.0, "wheel[4].x": 12.0}
+# the moving window (24 m) keeps 7 m of rail beyond the outermost wheels: 12 sleepers apart (w(7.2 m) ~ 1e-5 w0)
+WINDOW_INPUTS = TRACK_INPUTS | {"wheel[3].x": 7.2, "wheel[4].x": 7.2}
 
 
 @pytest.fixture(scope="module")
@@ -174,7 +176,7 @@ CASES = {
     "lumped_periodic": (TRACK_INPUTS, check_track("lumped_periodic")),
     "discrete_beam": (TRACK_INPUTS, check_track("discrete_beam")),
     "lumped_modal": (TRACK_INPUTS, check_track("lumped_modal")),
-    "discrete_beam_window": (TRACK_INPUTS, check_track("discrete_beam_window")),
+    "discrete_beam_window": (WINDOW_INPUTS, check_track("discrete_beam_window")),
     "winkler": (TRACK_INPUTS, check_track("winkler")),
     "hertz": (None, check_contact),
 }
