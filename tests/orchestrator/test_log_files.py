@@ -130,7 +130,7 @@ def test_sigkilled_run_is_inspected_plotted_and_recovered(tmp_path, independent_
     assert leftover  # the killed process could not clean up; the next start does:
 
     scan = scan_log(log)
-    assert not scan.complete and scan.messages > 1000
+    assert not scan.complete and scan.messages > 500  # 300 kB: hundreds of steps' records, however dense
     with pytest.raises(AssertionError):
         independent_mcap_reader(log)  # viewers refuse the unfinished file ...
     out = tmp_path / "fixed.mcap"

@@ -34,9 +34,13 @@ def test_deferred_signals_raise_only_at_a_check():
 
 
 def test_a_request_after_the_last_check_is_raised_on_leaving():
-    with pytest.raises(interrupts.RunInterrupted) as info, interrupts.deferred_signals():
-        os.kill(os.getpid(), signal.SIGHUP)
-        time.sleep(0.01)
+    before = signal.signal(signal.SIGHUP, signal.SIG_DFL)  # as from a terminal: under nohup SIGHUP is ignored,
+    try:                                                    # and railcosim keeps an ignored signal ignored
+        with pytest.raises(interrupts.RunInterrupted) as info, interrupts.deferred_signals():
+            os.kill(os.getpid(), signal.SIGHUP)
+            time.sleep(0.01)
+    finally:
+        signal.signal(signal.SIGHUP, before)
     assert info.value.exit_code == 129
 
 
