@@ -6,6 +6,8 @@ Each scheme is used as: ``begin_step()``; then for every unconverged iterate
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -105,20 +107,31 @@ class IQNILS(NoAcceleration):
     def _filtered_qr(self, V: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Q, R of the kept columns of V and their indices, after the QR filter: newest first, a column is
         dropped when its part orthogonal to the kept newer ones is at most eps times its norm (so old columns
-        go first). One LAPACK factorisation, refactored only when a column is dropped within it; columns past
-        the row count are dependent and fall off the end."""
-        norms = np.linalg.norm(V, axis=0)
-        keep = np.arange(V.shape[1])
-        while True:
-            Q, R = np.linalg.qr(V[:, keep])
-            diagonal = np.abs(np.diagonal(R))
-            bad = np.flatnonzero(~(diagonal > self.eps * norms[keep[:len(diagonal)]]))
-            if len(bad) == 0:
-                keep = keep[:len(diagonal)]
-                return Q, R[:, :len(keep)], keep
-            keep = np.delete(keep, bad[0])
-            if len(keep) == 0:
-                return Q[:, :0], R[:0, :0], keep
+        go first). Gram-Schmidt column by column, orthogonalised twice (CGS2: as accurate as Householder for
+        these few columns), stopping once the kept columns span the rows; with four to sixteen cut variables
+        this is a few small products per column, where refactoring after every dropped column cost up to
+        three LAPACK QRs per update."""
+        m, n = V.shape
+        size = min(m, n)
+        Q, R = np.empty((m, size)), np.zeros((size, size))
+        keep: list[int] = []
+        for j in range(n):
+            k = len(keep)
+            if k == m:  # the kept columns span the rows: every older column is dependent on them
+                break
+            column, Qk = V[:, j], Q[:, :k]
+            coefficients = Qk.T @ column
+            rest = column - Qk @ coefficients
+            again = Qk.T @ rest
+            rest -= Qk @ again
+            norm = math.sqrt(rest @ rest)
+            if norm > self.eps * math.sqrt(column @ column):
+                Q[:, k] = rest / norm
+                R[:k, k] = coefficients + again
+                R[k, k] = norm
+                keep.append(j)
+        k = len(keep)
+        return Q[:, :k], R[:k, :k], np.array(keep, dtype=int)
 
     def end_step(self):
         if self.reuse > 0 and self._V:
