@@ -21,7 +21,10 @@ fresh interpreter, configurations alternate (A B A B ...), and medians of --runs
 --compare REV [REV ...] also measures git revisions (each in its own worktree and FMU build) side by side,
 and a last table puts the medians of every configuration next to each other.
 
-    python benchmarks/overhead.py [SCENARIO] [--runs 5] [--stop-time 0.3] [--compare REV ...] [--log]
+    python benchmarks/overhead.py [SCENARIO] [--runs 5] [--stop-time 0.3] [--compare REV ...] [--log] [--set K=V]
+
+The default scenario's track changed after f41d12b (lumped_periodic then, lumped_modal now): compare the two
+on the same models with --set 'fmus.track.fmu="lumped_periodic"'.
 """
 from __future__ import annotations
 
@@ -42,12 +45,18 @@ t_wall, t_cpu = time.perf_counter(), time.thread_time()  # set-up as in `railcos
 import json, sys
 from orchestrator.execution import run_scenario
 from orchestrator.observers import Observer
-from orchestrator.validation import validate_scenario
 
 scenario_path, stop, with_log, out = sys.argv[1] or None, float(sys.argv[2]), sys.argv[3] == "1", sys.argv[4]
-overrides = [] if with_log else ["log.enabled=false"]
-validated = validate_scenario(scenario_path, overrides=overrides, stop_time=stop, out=out if with_log else None)
-scenario = validated.scenario
+overrides = ([] if with_log else ["log.enabled=false"]) + json.loads(sys.argv[5])
+try:
+    from orchestrator.validation import validate_scenario
+except ImportError:  # a revision before orchestrator/validation.py (e.g. f41d12b): its run loaded the scenario so
+    from orchestrator.scenario import load_scenario
+    scenario = load_scenario(scenario_path, overrides=overrides, stop_time=stop, out=out if with_log else None)
+    run_options = {}
+else:
+    validated = validate_scenario(scenario_path, overrides=overrides, stop_time=stop, out=out if with_log else None)
+    scenario, run_options = validated.scenario, {"checked": validated.paths}
 
 
 class Timed(Observer):
@@ -100,7 +109,7 @@ if with_log:
     mcap = McapObserver(Path(out), scenario.log.flush_every_steps, scenario.log.iterations)
     observers = [Timed(mcap)] + [Timed(o) for o in scene_observers(mcap, scenario)]
 phases = Phases()
-summary = run_scenario(scenario, [phases, *observers], checked=validated.paths)
+summary = run_scenario(scenario, [phases, *observers], **run_options)
 wall, cpu = time.perf_counter() - t_wall, time.thread_time() - t_cpu
 print(json.dumps({"wall": wall, "stepping": phases.end - phases.start, "cpu": cpu,
                   "stepping_cpu": phases.cpu - phases.cpu0, "stepping_process_cpu": phases.process - phases.process0, "inside": phases.inside,
@@ -110,11 +119,12 @@ print(json.dumps({"wall": wall, "stepping": phases.end - phases.start, "cpu": cp
 """
 
 
-def measure(tree: Path, scenario: str, stop: float, with_log: bool) -> dict:
+def measure(tree: Path, scenario: str, stop: float, with_log: bool, overrides: list[str] = ()) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree), OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
     with tempfile.TemporaryDirectory() as tmp:
         proc = subprocess.run([sys.executable, "-c", MEASURE, scenario, str(stop), "1" if with_log else "0",
-                               str(Path(tmp) / "run.mcap")], capture_output=True, text=True, env=env, cwd=tmp)
+                               str(Path(tmp) / "run.mcap"), json.dumps(list(overrides))],
+                              capture_output=True, text=True, env=env, cwd=tmp)
     if proc.returncode != 0:
         raise SystemExit(f"measurement in {tree} failed:\n{proc.stderr[-3000:]}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
@@ -169,6 +179,9 @@ def main() -> None:
     p.add_argument("--compare", metavar="REV", nargs="+", default=[],
                    help="also measure these git revisions, alternating with the tree")
     p.add_argument("--log", action="store_true", help="also measure with the MCAP log and scene on")
+    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
+                   help="scenario override for every tree, e.g. fmus.track.fmu='\"lumped_periodic\"' to run "
+                        "revisions whose default scenarios differ on the same models (repeatable)")
     args = p.parse_args()
     trees = {"this tree": REPO}
     worktrees = {}
@@ -180,11 +193,11 @@ def main() -> None:
     try:
         configs = [(label, tree, log) for label, tree in trees.items() for log in ((False, True) if args.log else (False,))]
         for label, tree, log in configs:  # warm-up: builds the FMUs of each tree
-            measure(tree, args.scenario, 0.002, log)
+            measure(tree, args.scenario, 0.002, log, args.set)
         results = {c: [] for c in configs}
         for _ in range(args.runs):
             for c in configs:
-                results[c].append(measure(c[1], args.scenario, args.stop_time, c[2]))
+                results[c].append(measure(c[1], args.scenario, args.stop_time, c[2], args.set))
         for (label, _, log), rows in results.items():
             table(f"{label}, {'with' if log else 'without'} MCAP log", rows)
         side_by_side(results)
