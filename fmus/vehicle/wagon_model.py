@@ -56,8 +56,8 @@ def car_body_parameter_specs() -> dict[str, ParameterSpec]:
     """The wagon's own parameters (car body and wagon geometry). Sources in docs/vehicle_models.md#wagon:
     [Sgns] the brief's Sgns-type container wagon data, [calc] derived there, [estimate] engineering choice."""
     return {
-        # [calc] 8 x 115 kN / g - 2 x 4240.5 kg (the bogies): the paper's 230 kN axle load
-        "car_body_mass_kg": positive(85300.0, "kg", "mass of the loaded car body (underframe + payload)"),
+        # [calc] 8 x 115 kN / g - 2 x 4240.55 kg (the bogies): the paper's 230 kN axle load (to 0.01 N per wheel)
+        "car_body_mass_kg": positive(85300.76, "kg", "mass of the loaded car body (underframe + payload)"),
         # [calc] underframe 11.5 t and 73.8 t of containers as uniform blocks about the common CG
         "car_body_roll_inertia_kg_m2": positive(
             1.09e5, "kg.m2", "roll moment of inertia of the car body about its centre of gravity"),

@@ -108,20 +108,20 @@ def check_vehicle(run: Run, params):
 
 def check_wagon(run: Run, params):
     """Kinematics of a Sgns-type wagon (task data: wheelbase 1.8 m, bogie centres 14.2 m apart): wheelsets at
-    x0, x0 - 1.8, x0 - 14.2, x0 - 16.0 m moving at v; statics: at rest under the paper's 230 kN axle load (the
-    default car-body mass is chosen for it, rounded to 100 kg: 1e-4) the wagon stays in equilibrium."""
+    x0, x0 - 1.8, x0 - 14.2, x0 - 16.0 m moving at v; statics: its static loads are the paper's 230 kN axle load
+    (the default car-body mass is derived from it, to 10 g: 1e-6), and at rest under them it stays in equilibrium."""
     t = run.rows[:, 0]
     v = params["speed_m_per_s"]
     for i, x0 in enumerate((0.0, 0.0, -1.8, -1.8, -14.2, -14.2, -16.0, -16.0), start=1):
         np.testing.assert_allclose(run.series(f"wheel[{i}].x"), x0 + v * t, rtol=0, atol=1e-12)
-        np.testing.assert_allclose(run.series(f"wheel[{i}].Fz_static"), F_STATIC, rtol=1e-4)
+        np.testing.assert_allclose(run.series(f"wheel[{i}].Fz_static"), F_STATIC, rtol=1e-6)
         assert np.max(np.abs(run.series(f"wheel[{i}].z"))) < 1e-12
         assert np.max(np.abs(run.series(f"wheel[{i}].vz"))) < 1e-9
 
 
 def wagon_static_inputs() -> dict[str, float]:
     """wheel[i].Fz at the wagon's own static loads (its inputs' start value is the paper's 115 kN, which its
-    rounded default mass misses by 1 N), so that check_wagon can ask for rest to 1e-12 m."""
+    default mass, given to 10 g, meets to 0.01 N), so that check_wagon can ask for rest to 1e-12 m."""
     from fmus.vehicle.wagon_fmu import default_parameters, make_model
 
     return {f"wheel[{i}].Fz": float(F) for i, F in enumerate(make_model(default_parameters()).F_static, start=1)}
