@@ -248,7 +248,11 @@ def solve_reference(scenario: Scenario, rtol: float = 1e-9, atol: float = 1e-13)
     system.initialize(t0)
     static_loads = system.input_of("wheel_rail", "Fz_static", system.guess)
     times = (scenario.start_ns + np.arange(scenario.n_steps + 1) * scenario.step_ns) * 1e-9
-    sol = solve_ivp(system.rhs, (times[0], times[-1]), system.y0, method="DOP853", t_eval=times, rtol=rtol, atol=atol)
+    # steps no longer than the macro step: the scale on which the co-simulation resolves its inputs (the rail
+    # irregularity under a moving wheel), and a bound on the explicit trial steps, which far past DOP853's
+    # stability limit overflowed (RuntimeWarnings in the wagon's steady running; 0 with the bound, no dearer)
+    sol = solve_ivp(system.rhs, (times[0], times[-1]), system.y0, method="DOP853", t_eval=times, rtol=rtol, atol=atol,
+                    max_step=scenario.step_ns * 1e-9)
     if not sol.success:
         raise RuntimeError(f"monolithic reference failed: {sol.message}")
     Ys = [system.evaluate(t, sol.y[:, k], strict=True) for k, t in enumerate(sol.t)]
