@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path[0] = str(ROOT)  # the repository, not benchmarks/ (its logging.py)
+sys.path[0] = str(ROOT)  # the repository, not benchmarks/
 
 SCENARIOS = ROOT / "orchestrator" / "scenarios"
 SECTIONS = ("wheels", "track", "step", "distance")

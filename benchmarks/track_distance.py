@@ -30,7 +30,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-sys.path[0] = str(Path(__file__).resolve().parents[1])  # the repository, not benchmarks/ (its logging.py)
+sys.path[0] = str(Path(__file__).resolve().parents[1])  # the repository, not benchmarks/
 
 SPEED = 120 / 3.6  # m/s
 STEP = 1e-4  # s, the default scenario's macro step

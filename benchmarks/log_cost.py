@@ -11,7 +11,7 @@ log: what logging adds, measured directly rather than as a difference of two noi
 TypeScript reader (tests/js/read_log.mjs, a proxy for a viewer's load: decode every message) with
 its wall time and peak memory. Medians of ``--runs`` rounds.
 
-    python benchmarks/logging.py [--runs 5] [--stop-time 0.3] [--baseline main]
+    python benchmarks/log_cost.py [--runs 5] [--stop-time 0.3] [--baseline main]
 """
 from __future__ import annotations
 
