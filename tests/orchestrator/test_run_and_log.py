@@ -85,7 +85,9 @@ def test_default_run_in_a_fresh_process_writes_under_logs(tmp_path, built_fmus):
 
 
 def test_verify_passes_at_the_default_step(built_fmus):
-    result = verify(load_scenario())
+    # the default scenario with its wheelsets 0.6 m nearer the dip: both pass it by 0.144 s (default: 0.216 s)
+    # and the transient has decayed by 0.18 s, at 60 % of the reference's cost over the default 0.3 s
+    result = verify(load_scenario(stop_time=0.18, overrides=["fmus.vehicle.parameters.leading_wheelset_x0_m=0.6"]))
     assert result.max_force_error < 0.01  # issue requirement: within 1 % of the static load
     assert result.rms_force_error < 1e-3
     # lumped_modal's rail is damper-like at high frequency as the beam's is (docs/track_models.md): 6 measured
