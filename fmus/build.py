@@ -105,8 +105,8 @@ def adapter_module(name: str):
     return importlib.import_module(".".join(rel.parts))
 
 
-def _slave_class(module):
-    """The adapter module's concrete RailcosimSlave class."""
+def slave_class(module):
+    """The adapter module's concrete RailcosimSlave class (the class pythonfmu builds the FMU from)."""
     import inspect
 
     from fmus.fmu_runtime import RailcosimSlave
@@ -120,7 +120,7 @@ def _slave_class(module):
 
 def default_wheels(name: str) -> int:
     """The wheel count of the built-in FMU ``name`` built without a structure."""
-    return _slave_class(adapter_module(name)).default_wheels
+    return slave_class(adapter_module(name)).default_wheels
 
 
 def wheel_count(spec: FmuSpec) -> int:

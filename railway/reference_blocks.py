@@ -88,16 +88,16 @@ class TrackBlock(Block):
     lateral_maps = (("Fy",), ("y", "vy"))  # the lateral ports, after the vertical ones
 
     def __init__(self, module: ModuleType, params: dict, n_wheels: int):
-        from fmus.track.track_adapter import INPUTS, LATERAL_INPUTS, LATERAL_OUTPUTS, OUTPUTS, TrackAdapter, \
-            build_track_model, port_tables
+        from fmus.build import slave_class
+        from fmus.track.track_adapter import INPUTS, LATERAL_INPUTS, LATERAL_OUTPUTS, OUTPUTS, build_track_model, \
+            port_tables
 
         ports = (tuple(row[0] for row in INPUTS), tuple(row[0] for row in OUTPUTS))
         lateral = (tuple(row[0] for row in LATERAL_INPUTS), tuple(row[0] for row in LATERAL_OUTPUTS))
         if ports != self.maps or lateral != self.lateral_maps:  # the input slicing below assumes this order
             raise RuntimeError(f"the track FMUs have ports {ports} and {lateral}, but TrackBlock "
                                f"(railway/reference_blocks.py) slices its inputs as {self.maps} and {self.lateral_maps}")
-        adapter = next(c for c in vars(module).values()
-                       if isinstance(c, type) and issubclass(c, TrackAdapter) and c is not TrackAdapter)
+        adapter = slave_class(module)
         self.feedthrough = adapter.direct_feedthrough  # a quasi-static part of the deflection in the present loads
         # a track that changes its structure while stepping (a moving window) names a fixed equivalent
         reference = getattr(module, "make_reference_model", None)

@@ -9,8 +9,8 @@ bogie alone (exactly for the lumped tracks, whose wheels each have their own osc
 import numpy as np
 import pytest
 
-from fmus.build import adapter_module
-from fmus.track.track_adapter import TrackAdapter, build_track_model
+from fmus.build import adapter_module, slave_class
+from fmus.track.track_adapter import build_track_model
 from fmus.track.winkler_model import hetenyi_deflection
 
 WAGON_X = np.array([0.0, 0.0, -1.8, -1.8, -14.2, -14.2, -16.0, -16.0])  # Sgns-type wagon, docs/vehicle_models.md
@@ -22,8 +22,7 @@ LONG_RAIL = {"winkler": {"track_start_x_m": -23.0, "track_length_m": 31.0},
 
 def _track(name: str, n_wheels: int, overrides: dict | None = None):
     module = adapter_module(name)
-    adapter = next(c for c in vars(module).values()
-                   if isinstance(c, type) and issubclass(c, TrackAdapter) and c is not TrackAdapter)
+    adapter = slave_class(module)
     params = module.default_parameters() | LONG_RAIL.get(name, {}) | (overrides or {})
     return build_track_model(adapter, params, n_wheels), adapter.lateral_factory is not None
 
