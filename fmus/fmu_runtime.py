@@ -159,8 +159,8 @@ class RailcosimSlave(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         balance_pythonfmu_module_dict(type(self).__module__)
-        self.structure: dict[str, Any] = read_structure(kwargs.get("resources"))
-        self.n_wheels = int(self.structure.get("wheels", type(self).default_wheels))  # ports wheel[1..n_wheels]
+        structure = read_structure(kwargs.get("resources"))
+        self.n_wheels = int(structure.get("wheels", type(self).default_wheels))  # ports wheel[1..n_wheels]
         self.params: dict[str, Any] = {}
         self.parameter_specs: dict[str, ParameterSpec] = {}
         self.ports: dict[str, PortDeclaration] = {}
