@@ -49,16 +49,18 @@ class TangentialContact:
 
     def evaluate(self, a, b, N, vx_slip, vy, omega_z, V) -> TangentialResult:
         V = np.asarray(V, float)
-        moving = V > 0
-        inv_V = np.where(moving, 1.0 / np.where(moving, V, 1.0), 0.0)
-        xi, eta, phi = np.asarray(vx_slip) * inv_V, np.asarray(vy) * inv_V, np.asarray(omega_z) * inv_V
         n = len(V)
         N = np.asarray(N, float)
-        Fx, Fy, Mz = np.zeros(n), np.zeros(n), np.zeros(n)
         adhesion = np.where(N <= 0, 0.0, 1.0)  # what a wheel without creep forces reports
+        moving = V > 0
+        if not moving.any():  # standing still, or the speed left unconnected (a vertical-only run): no creepage
+            return TangentialResult(Fx=np.zeros(n), Fy=np.zeros(n), Mz=np.zeros(n), xi=np.zeros(n), eta=np.zeros(n),
+                                    phi=np.zeros(n), adhesion=adhesion)
+        inv_V = np.where(moving, 1.0 / np.where(moving, V, 1.0), 0.0)
+        xi, eta, phi = np.asarray(vx_slip) * inv_V, np.asarray(vy) * inv_V, np.asarray(omega_z) * inv_V
+        Fx, Fy, Mz = np.zeros(n), np.zeros(n), np.zeros(n)
         law = CREEP_LAWS[self.law]
-        active = [] if law is None or not moving.any() else (  # not moving: no creepage, no creep force
-            np.flatnonzero(~(N <= 0) & ((xi != 0) | (eta != 0) | (phi != 0))).tolist())
+        active = [] if law is None else np.flatnonzero(~(N <= 0) & ((xi != 0) | (eta != 0) | (phi != 0))).tolist()
         for i in active:
             r = law(float(a[i]), float(b[i]), float(N[i]), float(xi[i]), float(eta[i]), float(phi[i]),
                     self.G, self.nu, self.mu, coefficients=self.coefficients)

@@ -372,6 +372,30 @@ sys.stdout.write(json.dumps({"model_identifier": slave.modelName, "xml": xml.dec
 """
 
 
+_COMPILE = """
+import pathlib, py_compile, sys
+from importlib.util import cache_from_source
+resources, out = pathlib.Path(sys.argv[1]), pathlib.Path(sys.argv[2])
+for source in sorted(resources.rglob("*.py")):
+    relative = source.relative_to(resources)
+    py_compile.compile(str(source), cfile=cache_from_source(str(out / relative)), dfile=str(relative), doraise=True,
+                       invalidation_mode=py_compile.PycInvalidationMode.CHECKED_HASH)
+"""
+
+
+def _bytecode(resources: Path, out: Path) -> dict[str, bytes]:
+    """Archive entries resources/**/__pycache__/*.pyc: every Python source under ``resources`` compiled by this
+    interpreter, checked against the source's hash (PEP 552), so a host on the same Python imports them from a
+    fresh unpack without compiling (0.07 s a run; a zip carries no usable timestamps, and other Pythons compile
+    the source as before). Compiled in a fresh isolated interpreter: marshal's output depends on the state of
+    the process that writes it, and a quiet one writes the same bytes every time."""
+    proc = subprocess.run([sys.executable, "-I", "-c", _COMPILE, str(resources), str(out)], check=False,
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"compiling the FMU's sources failed:\n{proc.stderr.strip()}")
+    return {f"resources/{f.relative_to(out).as_posix()}": f.read_bytes() for f in sorted(out.rglob("*.pyc"))}
+
+
 def _describe(resources: Path, slave_module: str, guid: str) -> tuple[str, bytes]:
     """(model identifier, modelDescription.xml) of the staged FMU, from a fresh interpreter (pythonfmu's
     imports and the staged modules stay out of this one)."""
@@ -450,6 +474,7 @@ def build_fmu(spec: FmuSpec) -> Path:
         slave_module = _stage_sources(spec, package, resources)
         entries = {f"resources/{f.relative_to(resources).as_posix()}": f.read_bytes()
                    for f in sorted(resources.rglob("*")) if f.is_file() and "__pycache__" not in f.parts}
+        entries |= _bytecode(resources, Path(tmp) / "bytecode")
         model_identifier, draft = _describe(resources, slave_module, GUID_PLACEHOLDER)
         env = build_environment()
         entries |= _binaries(model_identifier, env)

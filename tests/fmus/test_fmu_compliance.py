@@ -140,6 +140,38 @@ def test_rebuilds_are_byte_identical_with_a_stable_content_guid(built_fmus, tmp_
         assert {i.date_time for i in z.infolist()} == {build.ZIP_DATE}
 
 
+_IMPORT_COUNTING_COMPILES = """
+import builtins, importlib, sys
+sys.path.insert(0, sys.argv[1])
+compiled, compile_ = [], builtins.compile
+builtins.compile = lambda source, filename, *a, **k: compiled.append(filename) or compile_(source, filename, *a, **k)
+importlib.import_module(open(sys.argv[1] + "/slavemodule.txt").read().strip())
+print(len([f for f in compiled if f.startswith(sys.argv[1])]), len([m for m in sys.modules if m.startswith("railcosim_")]))
+"""
+
+
+@pytest.mark.parametrize("name", ["hertz", "flexible_bogie"])
+def test_a_fresh_unpack_imports_its_modules_without_compiling_them(built_fmus, name, tmp_path):
+    """The FMU ships its sources byte-compiled for the building Python, checked against each source's hash
+    (PEP 552), so a host on that Python compiles nothing from an FMU unpacked for this run (the import
+    system itself decides, in a fresh interpreter, by the stdlib's rules; the reference is the same import
+    with the .pyc files removed, which compiles every module)."""
+    import subprocess
+
+    with zipfile.ZipFile(built_fmus[name]) as z:
+        z.extractall(tmp_path / "with")
+        z.extractall(tmp_path / "without", [n for n in z.namelist() if not n.endswith(".pyc")])
+    counts = {}
+    for variant in ("with", "without"):
+        proc = subprocess.run([sys.executable, "-B", "-c", _IMPORT_COUNTING_COMPILES, str(tmp_path / variant / "resources")],
+                              capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 0, proc.stderr
+        counts[variant] = [int(v) for v in proc.stdout.split()]
+    compiled_with, modules = counts["with"]
+    compiled_without, _ = counts["without"]
+    assert modules > 5 and compiled_without >= modules and compiled_with == 0
+
+
 def test_shipped_sources_live_under_a_private_package(built_fmus):
     """No FMU ships a top-level fmus/ or contact_model/ package that would shadow the installed ones."""
     for path in built_fmus.values():
