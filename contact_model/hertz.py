@@ -8,8 +8,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from scipy.optimize import brentq
-from scipy.special import ellipe, ellipk
+import numpy as np
+
+from contact_model.array_cache import memoized
 
 
 @dataclass(frozen=True)
@@ -80,13 +81,20 @@ def _shape(A: float, B: float) -> tuple[float, float, float]:
     if abs(ratio - 1.0) < 1e-12:
         return 1.0, math.pi / 2, math.pi / 2
 
-    def residual(k: float) -> float:
-        m = 1.0 - k * k
-        return (ellipe(m) / k**2 - ellipk(m)) / (ellipk(m) - ellipe(m)) - ratio
+    def compute():
+        from scipy.optimize import brentq
+        from scipy.special import ellipe, ellipk
 
-    k = brentq(residual, 1e-6, 1.0 - 1e-12, xtol=1e-15, rtol=1e-14)
-    m = 1.0 - k * k
-    return k, float(ellipk(m)), float(ellipe(m))
+        def residual(k: float) -> float:
+            m = 1.0 - k * k
+            return (ellipe(m) / k**2 - ellipk(m)) / (ellipk(m) - ellipe(m)) - ratio
+
+        k = brentq(residual, 1e-6, 1.0 - 1e-12, xtol=1e-15, rtol=1e-14)
+        m = 1.0 - k * k
+        return {"kKE": np.array([k, ellipk(m), ellipe(m)])}
+
+    k, K, E = memoized("hertz_shape", (ratio,), compute)["kKE"].tolist()  # scipy's solve, memoized on disk
+    return k, K, E
 
 
 def hertz_contact(geometry: HertzGeometry, load: float) -> HertzContact:

@@ -21,7 +21,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from contact_model.hertz import HertzGeometry, hertz_contact
 from contact_model.irregularity import Irregularity
@@ -110,6 +109,8 @@ class WheelRailNormalContact:
         """Approach c giving force F at position x (static, no damping)."""
         if self.model != "winkler_strip":
             return (F / self.C_H) ** (2 / 3) + self.seen_irregularity(x)
+        from scipy.optimize import brentq  # here: scipy.optimize costs 0.15 s to import, the Hertz models need none
+
         out = np.empty(self.n_wheels)
         for i in range(self.n_wheels):
             def residual(c, i=i):

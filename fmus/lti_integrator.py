@@ -3,12 +3,24 @@
 x' = A x + B u(t), u(t) = u0 + (u1 - u0) s/h on [0, h]:
 x(h) = Phi x0 + G0 u0 + G1 (u1 - u0), from the exponential of the augmented matrix
 [[A, B, 0], [0, 0, I/h], [0, 0, 0]] h (Van Loan 1978). Exact for any h, so it is stable for
-every retained mode and its only error is the input interpolation.
+every retained mode and its only error is the input interpolation. The exponential is scipy's, memoized on
+disk (contact_model.array_cache): a run whose matrices are cached does not import scipy.
 """
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import expm
+
+from contact_model.array_cache import memoized
+
+
+def expm(M: np.ndarray) -> np.ndarray:
+    """scipy.linalg.expm(M), memoized."""
+    def compute():
+        from scipy.linalg import expm as scipy_expm
+
+        return {"E": scipy_expm(M)}
+
+    return memoized("expm", (M,), compute)["E"]
 
 
 class FirstOrderHoldIntegrator:

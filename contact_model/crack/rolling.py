@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from contact_model import array_cache
+
 from . import cache, contact, fe, geometry, sif, wheel
 from .config import CrackConfig
 from .wheel import RimKernel
@@ -108,11 +110,11 @@ def _key_parts(obj) -> list:
     return parts
 
 
-def _cached(store: cache.ComplianceCache | None, kind: str, parts, from_arrays, compute):
+def _cached(store: array_cache.ArrayCache | None, kind: str, parts, from_arrays, compute):
     """compute() unless the cache holds the entry for ``parts``; a computed entry is stored."""
     if store is None:
         return compute()
-    entry_key = cache.key(*parts)
+    entry_key = array_cache.key(*parts)
     t0 = time.perf_counter()
     arrays = store.load(kind, entry_key)
     if arrays is not None:

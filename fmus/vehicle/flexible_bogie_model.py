@@ -60,6 +60,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from contact_model.array_cache import memoized
 from fmus.lti_integrator import FirstOrderHoldIntegrator
 from fmus.parameters import ParameterSpec, choice, defaults, flag, non_negative, positive, real, require_valid
 from fmus.vehicle.wheel_web import membrane_stiffness, web_geometry
@@ -552,6 +553,19 @@ def static_equilibrium(fe: BogieFE) -> tuple[np.ndarray, np.ndarray]:
 
 
 # --------------------------------------------------------------------------- modal reduction
+def generalized_eigh(K: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """scipy.linalg.eigh(K, M) (eigenvalues ascending, M-orthonormal vectors), memoized on disk
+    (contact_model.array_cache): a bogie whose reduction is cached neither imports scipy nor repeats the solve."""
+    def compute():
+        from scipy.linalg import eigh
+
+        w2, Phi = eigh(K, M)
+        return {"w2": w2, "Phi": Phi}
+
+    found = memoized("eigh", (K, M), compute)
+    return found["w2"], found["Phi"]
+
+
 @dataclass
 class Reduction:
     T: np.ndarray  # n x m basis: retained modes then static-correction vectors (M-orthonormal)
@@ -562,9 +576,7 @@ class Reduction:
 def modal_reduction(M: np.ndarray, K: np.ndarray, loads: np.ndarray, cutoff_Hz: float,
                     static_correction: bool = True, rel_tol: float = 1e-10) -> Reduction:
     """Normal modes below ``cutoff_Hz`` plus the residual static flexibility of the rest for ``loads``."""
-    from scipy.linalg import eigh
-
-    w2, Phi = eigh(K, M)
+    w2, Phi = generalized_eigh(K, M)
     w2 = np.maximum(w2, 0.0)
     keep = w2 < (2 * np.pi * cutoff_Hz) ** 2
     Phi_r = Phi[:, keep]

@@ -11,6 +11,8 @@ import warnings
 import numpy as np
 import pytest
 
+from contact_model import array_cache
+from contact_model.array_cache import ArrayCache
 from contact_model.crack import cache, rolling
 
 ARRAYS = {"C": np.arange(12.0).reshape(3, 4), "x": np.linspace(0, 1, 5), "name": np.array("cholmod")}
@@ -30,10 +32,10 @@ def test_default_location_and_switches(monkeypatch, tmp_path):
 
 
 def test_round_trip_and_key_parts(tmp_path):
-    store = cache.ComplianceCache(tmp_path)
-    k = cache.key("rail", np.arange(3), 2.1e11, 0.3)
-    assert k != cache.key("rail", np.arange(3), 2.1e11, 0.31)
-    assert k != cache.key("rail", np.arange(3.0), 2.1e11, 0.3)  # dtype is part of the key
+    store = ArrayCache(tmp_path)
+    k = array_cache.key("rail", np.arange(3), 2.1e11, 0.3)
+    assert k != array_cache.key("rail", np.arange(3), 2.1e11, 0.31)
+    assert k != array_cache.key("rail", np.arange(3.0), 2.1e11, 0.3)  # dtype is part of the key
     assert store.load("rail", k) is None
     store.store("rail", k, ARRAYS)
     got = store.load("rail", k)
@@ -52,7 +54,7 @@ def corrupt(path, how):
 
 @pytest.mark.parametrize("how", ["truncated", "flipped"])
 def test_damaged_entry_is_rejected_and_deleted(tmp_path, how):
-    store = cache.ComplianceCache(tmp_path)
+    store = ArrayCache(tmp_path)
     path = store.store("rail", "abc", ARRAYS)
     corrupt(path, how)
     with pytest.warns(UserWarning, match="ignored and deleted"):
@@ -61,7 +63,7 @@ def test_damaged_entry_is_rejected_and_deleted(tmp_path, how):
 
 
 def test_entry_under_another_key_is_rejected(tmp_path):
-    store = cache.ComplianceCache(tmp_path)
+    store = ArrayCache(tmp_path)
     store.store("rail", "abc", ARRAYS).rename(store.path("rail", "xyz"))
     with pytest.warns(UserWarning, match="another key"):
         assert store.load("rail", "xyz") is None
@@ -70,27 +72,27 @@ def test_entry_under_another_key_is_rejected(tmp_path):
 def test_killed_writer_leaves_no_entry(tmp_path):
     """A writer killed inside np.savez leaves only its temporary file, which no reader takes for an entry."""
     code = ("import os, numpy as np, signal\n"
-            "from contact_model.crack import cache\n"
+            "from contact_model.array_cache import ArrayCache\n"
             "real = np.savez\n"
             "def savez(fh, **a):\n"
             "    fh.write(b'PK partial')\n"
             "    fh.flush()\n"
             "    os.kill(os.getpid(), signal.SIGKILL)\n"
             "np.savez = savez\n"
-            f"cache.ComplianceCache({str(tmp_path)!r}).store('rail', 'abc', {{'C': np.ones(3)}})\n")
+            f"ArrayCache({str(tmp_path)!r}).store('rail', 'abc', {{'C': np.ones(3)}})\n")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, check=False)
     assert proc.returncode == -9
     assert len(list(tmp_path.glob(".rail-abc-*.tmp"))) == 1
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        assert cache.ComplianceCache(tmp_path).load("rail", "abc") is None
+        assert ArrayCache(tmp_path).load("rail", "abc") is None
 
 
 def test_unwritable_cache_warns_and_the_run_goes_on(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("")
     with pytest.warns(UserWarning, match="not written"):
-        assert cache.ComplianceCache(blocker / "sub").store("rail", "abc", ARRAYS) is None
+        assert ArrayCache(blocker / "sub").store("rail", "abc", ARRAYS) is None
 
 
 def test_warm_build_equals_cold_and_friction_reuses_the_entries(coarse_cfg, tmp_path):
