@@ -14,7 +14,9 @@ step) is split into
 Set-up is reported apart: what `railcosim run` does before its first step, from the first import of
 railcosim in a fresh interpreter (numpy, scipy, fmpy), through validation (the FMU archives checked, the
 built-in parameters checked against their models), loading, unpacking and instantiating the FMUs, to the
-initial point. On a loaded machine wall times
+initial point. Runs use Python's bytecode cache, as a user's Python does (PYTHONDONTWRITEBYTECODE is removed
+from their environment), and the models cache (contact_model/array_cache.py) as the warm-up run left it;
+--cold gives every run an empty one. On a loaded machine wall times
 are noisy; the CPU time of the stepping thread (which runs the master, the FMI layers and the Python
 FMUs alike) is the steadier measure and is printed too. Each configuration runs in a
 fresh interpreter, configurations alternate (A B A B ...), and medians of --runs runs are printed.
@@ -22,6 +24,7 @@ fresh interpreter, configurations alternate (A B A B ...), and medians of --runs
 and a last table puts the medians of every configuration next to each other.
 
     python benchmarks/overhead.py [SCENARIO] [--runs 5] [--stop-time 0.3] [--compare REV ...] [--log] [--set K=V]
+                                  [--cold]
 
 The default scenario's track changed after f41d12b (lumped_periodic then, lumped_modal now): compare the two
 on the same models with --set 'fmus.track.fmu="lumped_periodic"'.
@@ -119,9 +122,14 @@ print(json.dumps({"wall": wall, "stepping": phases.end - phases.start, "cpu": cp
 """
 
 
-def measure(tree: Path, scenario: str, stop: float, with_log: bool, overrides: list[str] = ()) -> dict:
-    env = dict(os.environ, PYTHONPATH=str(tree), OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
+def measure(tree: Path, scenario: str, stop: float, with_log: bool, overrides: list[str] = (), cold: bool = False) -> dict:
+    # as a user's Python runs: bytecode cached (PYTHONDONTWRITEBYTECODE, set in some shells, would compile every
+    # module of every run); cold: an empty models cache (contact_model/array_cache.py), as a first run
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env |= {"PYTHONPATH": str(tree), "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
     with tempfile.TemporaryDirectory() as tmp:
+        if cold:
+            env |= {"RAILCOSIM_CACHE_DIR": str(Path(tmp) / "cache")}
         proc = subprocess.run([sys.executable, "-c", MEASURE, scenario, str(stop), "1" if with_log else "0",
                                str(Path(tmp) / "run.mcap"), json.dumps(list(overrides))],
                               capture_output=True, text=True, env=env, cwd=tmp)
@@ -182,6 +190,8 @@ def main() -> None:
     p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
                    help="scenario override for every tree, e.g. fmus.track.fmu='\"lumped_periodic\"' to run "
                         "revisions whose default scenarios differ on the same models (repeatable)")
+    p.add_argument("--cold", action="store_true",
+                   help="every run with an empty models cache (the first run after an install or a parameter change)")
     args = p.parse_args()
     trees = {"this tree": REPO}
     worktrees = {}
@@ -197,7 +207,7 @@ def main() -> None:
         results = {c: [] for c in configs}
         for _ in range(args.runs):
             for c in configs:
-                results[c].append(measure(c[1], args.scenario, args.stop_time, c[2], args.set))
+                results[c].append(measure(c[1], args.scenario, args.stop_time, c[2], args.set, args.cold))
         for (label, _, log), rows in results.items():
             table(f"{label}, {'with' if log else 'without'} MCAP log", rows)
         side_by_side(results)
