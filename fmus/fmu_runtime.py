@@ -25,6 +25,8 @@ importer; this class supplies the semantics):
   vary linearly from those accepted at the previous step, kept in the FMU state (second order in h).
 * ``current_outputs(u)``: models with direct feedthrough recompute their outputs when inputs are set
   at a communication point (a get after a set, without doStep).
+* Each of these hooks returns a new array (or the runtime's own ``y``), never one the model changes later:
+  saved FMU states share it.
 
 No Python exception ever leaves an FMI entry point: pythonfmu 0.7.0's C++ error path for an
 exception raised into it corrupts the heap (a segmentation fault in a later garbage collection, in
@@ -32,8 +34,9 @@ exception raised into it corrupts the heap (a segmentation fault in a later garb
 returns false (fmi2Discard), and an error during initialization fails every later ``doStep``.
 
 The FMU state (``canGetAndSetFMUstate``) is complete: the model's ``state`` dict, current and
-previous inputs, outputs and time are copied on get and again on set, so a saved state can be
-restored any number of times.
+previous inputs, outputs, parameters and time. What is changed in place (the inputs, the model state) is
+copied on get and again on set, so a saved state can be restored any number of times; what is only ever
+replaced (outputs, previous inputs, the parameter dict: a set makes a new one) is shared.
 """
 from __future__ import annotations
 
@@ -174,6 +177,7 @@ class RailcosimSlave(Fmi2Slave):
         self._gathers: dict[tuple[int, ...], tuple[str, np.ndarray] | None] = {}
         self.time = 0.0
         self.model = None
+        self._linear_inputs = False  # input_interpolation == "linear", fixed at exit from initialization mode
         self._initializing = True
         self._inputs_changed = False
         self._failure: str | None = None
@@ -196,7 +200,7 @@ class RailcosimSlave(Fmi2Slave):
             return self.params[name]
 
         def setter(value):
-            self.params[name] = convert(value)
+            self.params = self.params | {name: convert(value)}  # a new dict: saved FMU states share the old one
             self.model = None  # rebuilt from the new parameters
 
         self.register_variable(kind(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
@@ -279,7 +283,7 @@ class RailcosimSlave(Fmi2Slave):
         self.log(self._failure, Fmi2Status.error)
 
     def _count_model_time(self, t0: float) -> None:
-        MODEL_SECONDS[self.instance_name] = MODEL_SECONDS.get(self.instance_name, 0.0) + time.perf_counter() - t0
+        MODEL_SECONDS[self.instance_name] = MODEL_SECONDS.get(self.instance_name, 0.0) + (time.perf_counter() - t0)
 
     def _model(self):
         if self.model is None:
@@ -376,6 +380,7 @@ class RailcosimSlave(Fmi2Slave):
 
     def exit_initialization_mode(self):
         self._initializing = False
+        self._linear_inputs = self.params["input_interpolation"] == "linear"
         if self._failure is not None:
             return
         try:
@@ -391,7 +396,7 @@ class RailcosimSlave(Fmi2Slave):
             self.log(self._failure, Fmi2Status.error)
             return False
         u_end = self.u.copy()
-        u_start = self.u_prev if self.params["input_interpolation"] == "linear" else u_end
+        u_start = self.u_prev if self._linear_inputs else u_end
         try:
             t0 = time.perf_counter()
             self.y = np.asarray(self.advance(current_time, step_size, u_start, u_end), dtype=float)
@@ -407,18 +412,19 @@ class RailcosimSlave(Fmi2Slave):
     def _get_fmu_state(self):
         return {
             "model_state": copy_state(self.model.state) if self.model is not None else None,
-            "u": self.u.copy(), "u_prev": self.u_prev.copy(), "y": self.y.copy(),
-            "time": self.time, "initializing": self._initializing, "params": dict(self.params),
-            "failure": self._failure, "inputs_changed": self._inputs_changed,
+            "u": self.u.copy(), "u_prev": self.u_prev, "y": self.y,  # u_prev and y are replaced, never changed
+            "time": self.time, "initializing": self._initializing, "params": self.params,  # a set makes a new dict
+            "linear_inputs": self._linear_inputs, "failure": self._failure, "inputs_changed": self._inputs_changed,
         }
 
     def _set_fmu_state(self, state):
-        self.params = dict(state["params"])
+        self.params = state["params"]
         self.u = state["u"].copy()
-        self.u_prev = state["u_prev"].copy()
-        self.y = state["y"].copy()
+        self.u_prev = state["u_prev"]
+        self.y = state["y"]
         self.time = state["time"]
         self._initializing = state["initializing"]
+        self._linear_inputs = state["linear_inputs"]
         self._failure = state["failure"]
         self._inputs_changed = state["inputs_changed"]
         if state["model_state"] is not None:

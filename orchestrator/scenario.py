@@ -21,7 +21,7 @@ from orchestrator.errors import ScenarioError
 DEFAULT_SCENARIO = Path(__file__).resolve().parent / "scenarios" / "default.toml"
 ALGORITHMS = ("jacobi", "gauss-seidel", "implicit")
 ACCELERATIONS = ("none", "constant", "aitken", "iqn-ils")
-PREDICTORS = ("linear", "constant")
+PREDICTORS = ("quadratic", "linear", "constant")  # extrapolation of the accepted cut outputs (orchestrator.coupling)
 NONCONVERGENCE_POLICIES = ("error", "warn")
 T0_MODES = ("wallclock", "zero")
 SECTIONS = {"simulation", "coupling", "fmus", "connections", "log"}
@@ -33,7 +33,7 @@ MAX_TIME_S = 1e9  # MCAP log times are unsigned 64-bit ns after T0 (a wall-clock
 COUPLING_DEFAULTS: dict[str, Any] = {
     "algorithm": "implicit", "acceleration": "iqn-ils", "relaxation": 0.5, "nominal_tol": 1e-5, "abs_tol": None,
     "rel_tol": 1e-6,
-    "max_iterations": 30, "on_nonconvergence": "error", "order": None, "predictor": "linear", "iqn_reuse": 8,
+    "max_iterations": 30, "on_nonconvergence": "error", "order": None, "predictor": "quadratic", "iqn_reuse": 8,
 }
 NS_PER_S = 1_000_000_000
 

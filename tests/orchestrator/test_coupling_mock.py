@@ -181,3 +181,32 @@ def test_implicit_refuses_slaves_without_state():
                     offsets={"mass": 0, "contact": 2}, gather={"mass": np.array([2]), "contact": np.array([0])})
     with pytest.raises(ScenarioError, match="'contact' cannot"):
         scheme_cls(slaves, wiring, config)
+
+
+@pytest.mark.parametrize("predictor, order", [("constant", 0), ("linear", 1), ("quadratic", 2)])
+def test_the_predictor_extrapolates_the_accepted_outputs_with_its_order(predictor, order):
+    """Lagrange extrapolation through the last order + 1 accepted cut outputs is exact for a polynomial of that
+    order: with a contact force whose history is one, the first iterate of the next step is that
+    polynomial's value (the reference is the polynomial itself, not the scheme)."""
+    scheme, _ = make(Implicit, predictor=predictor)
+    polynomial = np.polynomial.Polynomial([-3.0, 2.0, -1.5][:order + 1])  # F(n), N
+    for n in range(3):
+        scheme.Y[2] = polynomial(n)
+        scheme._history = (scheme._history + [scheme.Y[scheme.cut].copy()])[-3:]
+    assert scheme._predict()[0] == pytest.approx(polynomial(3), rel=1e-14, abs=1e-14)
+
+
+@pytest.mark.parametrize("tolerance_N, one_sweep", [(0.1, {"quadratic"}), (2.0, {"linear", "quadratic"}),
+                                                   (40.0, {"constant", "linear", "quadratic"})])
+def test_a_step_converges_in_one_sweep_when_the_extrapolation_error_is_below_the_tolerance(tolerance_N, one_sweep):
+    """The contact force of the mass-spring-contact system is F0 cos(w t), F0 = k_c x0 = 400 N, w h = 0.045 at
+    h = 1e-4 s. Extrapolating samples of it with order q misses by at most F0 (w h)^(q+1) (Taylor): 18 N, 0.82 N
+    and 0.037 N for constant, linear and quadratic. The residual of the first sweep is that miss (the contact
+    depends little on the force within one step), so a step takes one sweep exactly when the predictor's miss
+    is below the tolerance, and two otherwise (IQN-ILS)."""
+    for predictor in ("constant", "linear", "quadratic"):
+        scheme, _ = make(Implicit, predictor=predictor, abs_tol=tolerance_N, rel_tol=0.0)
+        _, reports = simulate(scheme, 1e-4, 0.02)
+        mean = np.mean([r.iterations for r in reports[3:]])  # once the history holds three accepted steps
+        assert all(r.converged for r in reports)
+        assert (mean < 1.05) if predictor in one_sweep else (mean > 1.7), (predictor, mean)
