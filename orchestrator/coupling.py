@@ -133,10 +133,13 @@ class Implicit(CouplingScheme):
         accepted x carries the acceleration's last correction, up to the tolerance off the fixed point, which
         extrapolation amplifies, where H(x) follows the FMUs' states; from x, 47 % of the default run's steps
         converged in one sweep, from H(x) 85 % (linear) and 92 % (quadratic) on lumped_periodic."""
-        history = self._history[-(PREDICTOR_ORDERS[self.config.predictor] + 1):]
-        if len(history) < 2:
-            return self.Y[self.cut].copy()
-        return sum(w * past for w, past in zip(EXTRAPOLATION[len(history)], history))
+        h = self._history
+        order = min(PREDICTOR_ORDERS[self.config.predictor], len(h) - 1)
+        if order == 2:  # the parabola through the last three, one step on: (1, -3, 3) oldest first
+            return 3.0 * (h[-1] - h[-2]) + h[-3]
+        if order == 1:
+            return 2.0 * h[-1] - h[-2]
+        return self.Y[self.cut].copy()
 
     def step(self, t, h):
         cfg = self.config
@@ -180,8 +183,6 @@ class Implicit(CouplingScheme):
 
 
 PREDICTOR_ORDERS = {"constant": 0, "linear": 1, "quadratic": 2}  # coupling.predictor -> extrapolation order
-# weights of the last n accepted values, oldest first: the polynomial through them, evaluated one step on
-EXTRAPOLATION = {2: (-1.0, 2.0), 3: (1.0, -3.0, 3.0)}
 
 
 def absolute_tolerances(cut: np.ndarray, wiring: Wiring, config: CouplingConfig) -> np.ndarray:

@@ -231,7 +231,11 @@ def _run(scenario: Scenario, observers: list[Observer], checked: dict[str, Path]
         for o in observers:
             o.on_start(info)
             started.append(o)
-        scheme.on_iteration = lambda t, k, norm, ratio: [o.on_iteration(t_ns, k, norm, ratio) for o in started]
+        def on_iteration(t, k, norm, ratio):
+            for o in started:
+                o.on_iteration(t_ns, k, norm, ratio)
+
+        scheme.on_iteration = on_iteration if started else None
         log("info", f"start: scenario {scenario.name}, {scenario.n_steps} steps of {scenario.step_ns * 1e-9:g} s, "
                     f"{scenario.coupling.algorithm}/{scenario.coupling.acceleration}")
         for name in wiring.order:
@@ -273,8 +277,10 @@ def _run(scenario: Scenario, observers: list[Observer], checked: dict[str, Path]
                                    f"iterations (residual/tolerance {report.residual_max_ratio:.3g}); step accepted")
                 np.minimum(peaks_lo, scheme.Y[cut], out=peaks_lo)
                 np.maximum(peaks_hi, scheme.Y[cut], out=peaks_hi)
-                for o in started:
-                    o.on_step(t_ns, values(), report)
+                if started:
+                    point = values()  # observers see, never change, the values
+                    for o in started:
+                        o.on_step(t_ns, point, report)
                 interrupts.check()  # a communication point: no FMU call in progress
         if terminated is not None:
             log("info", f"terminated: {terminated}; the run ends at t={t_ns * 1e-9:.9g} s")

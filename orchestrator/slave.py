@@ -35,6 +35,7 @@ FMI2_DISCARD = 2
 FMI2_ERROR = 3
 FMI2_TERMINATED = 3  # fmi2StatusKind fmi2Terminated
 PORT_TYPES = ("Real", "Integer", "Enumeration", "Boolean")  # what the master can connect and log
+_EXCHANGE_PHASES = ("initialization", "stepping")  # where inputs are set and outputs read
 
 
 def end_of_step_interpolation(model_description_xml: bytes) -> tuple[str, str] | None:
@@ -230,28 +231,30 @@ class FmuSlave:
             raise RuntimeError(f"{self.name}: call not allowed in phase {self._phase} (needs {' or '.join(phases)})")
 
     # ------------------------------------------------------------ exchange
-    def _raw(self, group: _PortGroup, setter: bool) -> None:
-        """One fmi2Get*/fmi2Set* call on the group's preallocated buffers, straight through the FMU's C
-        function (fmpy's per-call wrapper and list conversions cost more than the call itself)."""
-        function = group.setter if setter else group.getter
-        self._check(function, self._c(function, group.vrs, group.n, group.pointer), self.time)
-
+    # Every fmi2Get*/fmi2Set* goes straight to the FMU's C function on the group's preallocated buffers
+    # (fmpy's per-call wrapper and list conversions cost more than the call itself).
     def set_inputs(self, values: np.ndarray) -> None:
-        self._require("initialization", "stepping")
+        if self._phase not in _EXCHANGE_PHASES:
+            self._require(*_EXCHANGE_PHASES)
         for group in self._inputs:
             group.store(values)
-            self._raw(group, setter=True)
+            status = self._c(group.setter, group.vrs, group.n, group.pointer)
+            if status > 1:
+                self._check(group.setter, status, self.time)
 
     def get_outputs(self) -> np.ndarray:
         """The outputs, in select_ports order (a new array each call)."""
-        self._require("initialization", "stepping")
+        if self._phase not in _EXCHANGE_PHASES:
+            self._require(*_EXCHANGE_PHASES)
+        for group in self._outputs:
+            status = self._c(group.getter, group.vrs, group.n, group.pointer)
+            if status > 1:
+                self._check(group.getter, status, self.time)
         if self._outputs and self._outputs[0].everything:
-            self._raw(self._outputs[0], setter=False)
             out = self._outputs[0].buffer.copy()
         else:
             out = np.empty(len(self.output_names))
             for group in self._outputs:
-                self._raw(group, setter=False)
                 out[group.positions] = group.buffer
         if not np.isfinite(out).all():  # a NaN would poison the coupling and every later step
             bad = ", ".join(f"{self.output_names[i]} = {out[i]}" for i in np.flatnonzero(~np.isfinite(out))[:4])
@@ -274,7 +277,8 @@ class FmuSlave:
 
     def do_step(self, t: float, h: float, rollback_possible: bool) -> None:
         """One communication step; a requested termination raises SimulationTerminated."""
-        self._require("stepping")
+        if self._phase != "stepping":
+            self._require("stepping")
         errors_before = self.errors_logged
         status = self._c("fmi2DoStep", t, h, 0 if rollback_possible else 1)
         if status <= 1:
@@ -290,7 +294,8 @@ class FmuSlave:
         raise SimulationTerminated(self.name, t, self.messages)
 
     def get_state(self):
-        self._require("stepping")
+        if self._phase != "stepping":
+            self._require("stepping")
         state = ctypes.c_void_p()
         self._check("fmi2GetFMUstate", self._c("fmi2GetFMUstate", ctypes.byref(state)), self.time)
         return state
