@@ -143,6 +143,13 @@ interfere with one. The resource location passed to <code>fmi2Instantiate</code>
 errors through the logger only when <code>loggingOn</code> is true.</p>
 <p><b>Python hosts</b> (fmpy, railcosim): the model runs in the host's own interpreter, which must be
 such a one.</p>
+<p><b>Files it writes</b>: none in the FMU's folders. Set-up results that scipy computes from the
+parameters (matrix exponentials, eigen decompositions, the Hertz ellipse) are kept in a cache folder,
+<code>$RAILCOSIM_CACHE_DIR/models</code> or else <code>$XDG_CACHE_HOME/railcosim/models</code>
+(<code>~/.cache/railcosim/models</code>), so that a later instantiation with the same parameters
+reuses them bit for bit without importing scipy; every entry is checked on read and written
+atomically, a folder that cannot be written only costs time, and <code>RAILCOSIM_NO_CACHE=1</code>
+turns it off. Deleting the folder is always safe.</p>
 """
     if not loader:
         reason = env.missing or "the host loader did not compile"

@@ -85,9 +85,10 @@ def test_the_reference_wires_the_lateral_track_as_the_scenario_does():
 
 @pytest.mark.parametrize("track", ["lumped_periodic", "discrete_beam"])
 def test_lateral_coupling_verifies_within_the_issue_tolerances(track):
-    """Over the dip with the creep forces on the laterally flexible rails; discrete_beam at 0.02 s (it costs more)."""
-    stop = 0.04 if track == "lumped_periodic" else 0.02
-    overrides = PASS_THE_DIP if track == "lumped_periodic" else ["fmus.vehicle.parameters.leading_wheelset_x0_m=1.6"]
+    """Over the dip with the creep forces on the laterally flexible rails; discrete_beam from 1.74 m for 9 ms, the
+    leading wheelset over the whole 60 mm dip (its reference costs about 7 s per simulated millisecond)."""
+    stop = 0.04 if track == "lumped_periodic" else 0.009
+    overrides = PASS_THE_DIP if track == "lumped_periodic" else ["fmus.vehicle.parameters.leading_wheelset_x0_m=1.74"]
     result = verify(load_scenario(LATERAL, stop_time=stop, overrides=overrides, track=track))
     print(track, result.line())
     assert result.max_force_error < 0.01  # of the static load
