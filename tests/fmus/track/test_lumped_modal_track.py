@@ -133,6 +133,30 @@ def test_rate_output_is_the_rate_along_the_moving_wheel(track):
     assert err.max() < 0.15 * np.abs(V).max()
 
 
+def test_end_of_step_outputs_equal_the_general_rail_formulas(track):
+    """The outputs at a step's end come from the step's cached geometry (kept across the coupling iterations)
+    as affine functions of the loads; they equal rail()'s general formulas, evaluated from a copy of the state
+    (so no cache applies), at every step of a moving, randomly loaded run, for the step's own loads and others,
+    and again after a rollback repeats a step with other loads (the iterations of the implicit coupling)."""
+    rng = np.random.default_rng(7)
+    h, v = 1e-4, 16.6667
+    x = np.array([0.31, 0.31, -1.49, -1.49])
+    F = np.full(4, 115e3)
+    track.initialize(x, F)
+    for k in range(60):
+        x1, F1 = x + v * h, 115e3 + 3e3 * rng.normal(size=4)
+        saved = copy_state(track.state)
+        track.advance(k * h, h, x, x1, F, 115e3 + 3e3 * rng.normal(size=4))
+        track.state = copy_state(saved)  # rolled back; the step again with the accepted loads
+        track.advance(k * h, h, x, x1, F, F1)
+        for loads in (F1, F1 + 500.0):
+            fast = track.rail(track.state["x"], x1, loads)
+            general = track.rail(track.state["x"].copy(), x1, loads)
+            for a, b in zip(fast, general):
+                np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max())
+        x, F = x1, F1
+
+
 def test_static_equilibrium_holds(track):
     x = np.array([0.3, 0.3, 0.1, 0.1])
     F = np.full(4, 115e3)
