@@ -6,12 +6,13 @@ the code that computed them). Entries are written atomically (a temporary file i
 fsync'd, then renamed over the final name), so a process killed mid-write leaves at most a stray
 ``*.tmp`` file, never a truncated entry. Every entry carries its key and a SHA-256 of its arrays, both
 checked on read; an entry that fails the check (or cannot be read) is reported, deleted and recomputed.
-A cache that cannot be written only costs time.
+A cache that cannot be written only costs time. :meth:`ArrayCache.prune` keeps a folder within a size, deleting
+the least recently used entries first (a load refreshes an entry's modification time).
 
 Two users: Part I's compliance matrices (contact_model.crack.cache, folder ``crack``) and the derived
 matrices of the co-simulation models (:func:`memoized`, folder ``models``: matrix exponentials, eigen
 decompositions, the Hertz ellipse), so that a run whose models are cached neither imports scipy nor
-repeats those solves.
+repeats those solves; that folder is pruned to ``MODELS_MAX_BYTES`` after every new entry.
 
 Location (:func:`cache_root`): ``$RAILCOSIM_CACHE_DIR/<folder>`` when that variable is set, otherwise
 ``$XDG_CACHE_HOME/railcosim/<folder>`` (``~/.cache/railcosim/<folder>``). ``RAILCOSIM_NO_CACHE=1``
@@ -20,6 +21,8 @@ disables both. Deleting the folders is always safe.
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import hashlib
 import os
 import tempfile
@@ -95,6 +98,8 @@ class ArrayCache:
         except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
             problem = f"it cannot be read ({type(exc).__name__}: {exc})"
         if problem is None:
+            with contextlib.suppress(OSError):  # its modification time is its last use (prune keeps the recent)
+                os.utime(path)
             return arrays
         warnings.warn(f"cache entry {path} ignored and deleted: {problem}", stacklevel=2)
         path.unlink(missing_ok=True)
@@ -125,8 +130,29 @@ class ArrayCache:
             return None
         return path
 
+    def prune(self, max_bytes: int) -> list[Path]:
+        """Delete the least recently used entries (by modification time: a store or a load) until the folder's
+        entries take at most ``max_bytes``; returns the deleted paths. Entries another process removes meanwhile
+        are skipped."""
+        entries = []
+        for path in self.root.glob("*.npz"):
+            with contextlib.suppress(OSError):
+                st = path.stat()
+                entries.append((st.st_mtime_ns, st.st_size, path))
+        total = sum(size for _, size, _ in entries)
+        deleted = []
+        for _, size, path in sorted(entries):
+            if total <= max_bytes:
+                break
+            with contextlib.suppress(OSError):
+                path.unlink()
+                deleted.append(path)
+            total -= size
+        return deleted
+
 
 MODELS_FOLDER = "models"
+MODELS_MAX_BYTES = 1 << 30  # the models folder keeps its most recently used entries within 1 GiB (two wagons: 31 MB)
 
 
 def memoized(kind: str, parts: tuple, compute: Callable[[], dict[str, np.ndarray]],
@@ -138,12 +164,19 @@ def memoized(kind: str, parts: tuple, compute: Callable[[], dict[str, np.ndarray
     root = cache_root(MODELS_FOLDER)
     if root is None:
         return compute()
-    from importlib import metadata
-
-    entry_key = key(kind, FORMAT, f"numpy {np.__version__}", f"{library} {metadata.version(library)}", *parts)
+    entry_key = key(kind, FORMAT, f"numpy {np.__version__}", f"{library} {_version(library)}", *parts)
     store = ArrayCache(root)
     arrays = store.load(kind, entry_key)
     if arrays is None:
         arrays = compute()
-        store.store(kind, entry_key, arrays)
+        if store.store(kind, entry_key, arrays) is not None:
+            store.prune(MODELS_MAX_BYTES)
     return arrays
+
+
+@functools.lru_cache(maxsize=None)
+def _version(distribution: str) -> str:
+    """The installed version of a distribution, read from its metadata (without importing it; once per process)."""
+    from importlib import metadata
+
+    return metadata.version(distribution)

@@ -148,8 +148,9 @@ parameters (matrix exponentials, eigen decompositions, the Hertz ellipse) are ke
 <code>$RAILCOSIM_CACHE_DIR/models</code> or else <code>$XDG_CACHE_HOME/railcosim/models</code>
 (<code>~/.cache/railcosim/models</code>), so that a later instantiation with the same parameters
 reuses them bit for bit without importing scipy; every entry is checked on read and written
-atomically, a folder that cannot be written only costs time, and <code>RAILCOSIM_NO_CACHE=1</code>
-turns it off. Deleting the folder is always safe.</p>
+atomically, the folder keeps its most recently used entries within 1 GiB, a folder that cannot be
+written only costs time, and <code>RAILCOSIM_NO_CACHE=1</code> turns it off. Deleting the folder is
+always safe.</p>
 """
     if not loader:
         reason = env.missing or "the host loader did not compile"

@@ -62,6 +62,35 @@ def test_disabled_or_unwritable_cache_computes_every_time(tmp_path, monkeypatch)
     assert calls == [1, 1, 1] and np.array_equal(got["x"], np.arange(3.0))
 
 
+def test_the_models_folder_keeps_its_most_recently_used_entries_within_its_size(cache_dir, monkeypatch):
+    """With room for three entries, storing a fourth deletes the one used least recently (by modification time,
+    which a load refreshes), not the one stored first."""
+    import os
+
+    calls = []
+
+    def entry(n):
+        def compute():
+            calls.append(n)
+            return {"x": np.full(1024, float(n))}
+        return array_cache.memoized("block", (float(n),), compute, library="numpy")
+
+    paths = []
+    for n in range(3):
+        before = set(cache_dir.glob("block-*.npz"))
+        entry(n)
+        (path,) = set(cache_dir.glob("block-*.npz")) - before
+        paths.append(path)
+    for path, age_s in zip(paths, (40, 30, 20)):  # stored in order 0, 1, 2, distinct ages
+        os.utime(path, (path.stat().st_atime - age_s, path.stat().st_mtime - age_s))
+    monkeypatch.setattr(array_cache, "MODELS_MAX_BYTES", int(3.5 * paths[0].stat().st_size))
+    assert np.array_equal(entry(0)["x"], np.zeros(1024))  # a hit: entry 0 is now the most recently used
+    entry(3)  # a fourth: entry 1, used longest ago, goes
+    assert calls == [0, 1, 2, 3] and not paths[1].exists() and paths[0].exists() and paths[2].exists()
+    entry(1)
+    assert calls == [0, 1, 2, 3, 1] and len(list(cache_dir.glob("block-*.npz"))) == 3
+
+
 def test_a_damaged_entry_is_recomputed(cache_dir):
     geometry = HertzGeometry()
     cold = hertz_contact(geometry, 1e5)
