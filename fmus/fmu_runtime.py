@@ -177,7 +177,6 @@ class RailcosimSlave(Fmi2Slave):
         self._gathers: dict[tuple[int, ...], tuple[str, np.ndarray] | None] = {}
         self.time = 0.0
         self.model = None
-        self._linear_inputs = False  # input_interpolation == "linear", fixed at exit from initialization mode
         self._initializing = True
         self._inputs_changed = False
         self._failure: str | None = None
@@ -283,7 +282,7 @@ class RailcosimSlave(Fmi2Slave):
         self.log(self._failure, Fmi2Status.error)
 
     def _count_model_time(self, t0: float) -> None:
-        MODEL_SECONDS[self.instance_name] = MODEL_SECONDS.get(self.instance_name, 0.0) + (time.perf_counter() - t0)
+        MODEL_SECONDS[self.instance_name] = MODEL_SECONDS.get(self.instance_name, 0.0) + time.perf_counter() - t0
 
     def _model(self):
         if self.model is None:
@@ -380,7 +379,6 @@ class RailcosimSlave(Fmi2Slave):
 
     def exit_initialization_mode(self):
         self._initializing = False
-        self._linear_inputs = self.params["input_interpolation"] == "linear"
         if self._failure is not None:
             return
         try:
@@ -396,7 +394,7 @@ class RailcosimSlave(Fmi2Slave):
             self.log(self._failure, Fmi2Status.error)
             return False
         u_end = self.u.copy()
-        u_start = self.u_prev if self._linear_inputs else u_end
+        u_start = self.u_prev if self.params["input_interpolation"] == "linear" else u_end
         try:
             t0 = time.perf_counter()
             self.y = np.asarray(self.advance(current_time, step_size, u_start, u_end), dtype=float)
@@ -414,7 +412,7 @@ class RailcosimSlave(Fmi2Slave):
             "model_state": copy_state(self.model.state) if self.model is not None else None,
             "u": self.u.copy(), "u_prev": self.u_prev, "y": self.y,  # u_prev and y are replaced, never changed
             "time": self.time, "initializing": self._initializing, "params": self.params,  # a set makes a new dict
-            "linear_inputs": self._linear_inputs, "failure": self._failure, "inputs_changed": self._inputs_changed,
+            "failure": self._failure, "inputs_changed": self._inputs_changed,
         }
 
     def _set_fmu_state(self, state):
@@ -424,7 +422,6 @@ class RailcosimSlave(Fmi2Slave):
         self.y = state["y"]
         self.time = state["time"]
         self._initializing = state["initializing"]
-        self._linear_inputs = state["linear_inputs"]
         self._failure = state["failure"]
         self._inputs_changed = state["inputs_changed"]
         if state["model_state"] is not None:

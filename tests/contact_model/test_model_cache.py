@@ -8,6 +8,7 @@ sys.modules for what a process imported.
 """
 
 import json
+import os
 import subprocess
 import sys
 
@@ -65,8 +66,6 @@ def test_disabled_or_unwritable_cache_computes_every_time(tmp_path, monkeypatch)
 def test_the_models_folder_keeps_its_most_recently_used_entries_within_its_size(cache_dir, monkeypatch):
     """With room for three entries, storing a fourth deletes the one used least recently (by modification time,
     which a load refreshes), not the one stored first."""
-    import os
-
     calls = []
 
     def entry(n):
@@ -124,8 +123,6 @@ print(json.dumps({"digest": digest.h.hexdigest(), "scipy": sorted(m for m in sys
 
 def test_a_warm_run_imports_no_scipy_and_reproduces_an_uncached_run(tmp_path, built_fmus):
     def run(**env):
-        import os
-
         environment = {k: v for k, v in os.environ.items() if k not in ("RAILCOSIM_CACHE_DIR", "RAILCOSIM_NO_CACHE")}
         proc = subprocess.run([sys.executable, "-c", _RUN], capture_output=True, text=True, timeout=300,
                               env=environment | env)
